@@ -1,7 +1,7 @@
 //! Bindings of the time-stepping core: one call runs a whole pass with the GIL released.
 
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::ndarray::{Array2, ArrayView2};
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -9,8 +9,9 @@ use pyo3::types::{PyDict, PyList};
 use faer::sparse::SparseColMat;
 
 use crate::dynamics::{
-    simulate_pass, Contact, Coupling, LinearRoad, Newmark, PassOptions, RigidRoad, Road,
-    RoughnessProfile, SurfaceGrid, VehicleModel, VehicleRun,
+    simulate_pass, Contact, Coupling, HistoryBuffer, LinearRoad, Newmark, PassOptions, RigidRoad,
+    Road, RoughnessProfile, SurfaceGrid, VehicleModel, VehicleOutput, VehicleRun,
+    VEHICLE_HISTORIES,
 };
 use crate::sparse::{Ordering, SparseCholesky};
 
@@ -290,29 +291,44 @@ fn simulate_pass_py<'py>(
         }
     };
     let list = PyList::empty(py);
-    let ns = out.n_samples;
     info.set_item("iterations", out.iterations.clone().into_pyarray(py))?;
     for v in out.vehicles {
-        let d = PyDict::new(py);
-        d.set_item("q", to_2d(py, v.q, ns, v.n_dof)?)?;
-        d.set_item("v", to_2d(py, v.v, ns, v.n_dof)?)?;
-        d.set_item("a", to_2d(py, v.a, ns, v.n_dof)?)?;
-        d.set_item(
-            "contact_force",
-            to_2d(py, v.contact_force, ns, v.n_contacts)?,
-        )?;
-        d.set_item(
-            "road_deflection",
-            to_2d(py, v.road_deflection, ns, v.n_contacts)?,
-        )?;
-        d.set_item("roughness", to_2d(py, v.roughness, ns, v.n_contacts)?)?;
-        d.set_item("contact_x", to_2d(py, v.contact_x, ns, v.n_contacts)?)?;
-        list.append(d)?;
+        list.append(histories(py, v)?)?;
     }
     Ok((list, info))
 }
 
+/// Owns a vehicle's history buffer; the numpy arrays of [`histories`] are views of it (their base).
+#[pyclass(name = "HistoryBuffer", module = "hbr._core", frozen)]
+struct HistoryOwner {
+    buf: HistoryBuffer,
+}
+
+/// The dict of (n_samples, width) arrays of one vehicle, each a view of the one buffer (no copy).
+fn histories(py: Python<'_>, v: VehicleOutput) -> PyResult<Bound<'_, PyDict>> {
+    let (ns, layout) = (v.n_samples, v.layout());
+    let owner = Bound::new(
+        py,
+        HistoryOwner {
+            buf: v.into_buffer(),
+        },
+    )?;
+    let data = owner.get().buf.as_slice();
+    let d = PyDict::new(py);
+    for (name, (start, width)) in VEHICLE_HISTORIES.iter().zip(layout) {
+        let view = ArrayView2::from_shape((ns, width), &data[start..start + ns * width])
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        // SAFETY: the buffer lives in `owner`, which becomes the array's base object and so outlives
+        // it; the buffer never moves or reallocates. Several arrays may share the owner: they view
+        // disjoint ranges of it.
+        let arr = unsafe { PyArray2::borrow_from_array(&view, owner.clone().into_any()) };
+        d.set_item(*name, arr)?;
+    }
+    Ok(d)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<HistoryOwner>()?;
     m.add_function(wrap_pyfunction!(simulate_pass_py, m)?)?;
     Ok(())
 }

@@ -615,16 +615,18 @@ mod tests {
         let mut err: f64 = 0.0;
         let mut scale: f64 = 0.0;
         for s in 0..flex.n_samples {
-            let zr = r.q[s * 3 + 2];
-            let zu = r.q[s * 3 + 1] + zr;
+            let zr = r.q()[s * 3 + 2];
+            let zu = r.q()[s * 3 + 1] + zr;
             err = err
-                .max((f.q[s * 2] - r.q[s * 3]).abs())
-                .max((f.q[s * 2 + 1] - zu).abs())
+                .max((f.q()[s * 2] - r.q()[s * 3]).abs())
+                .max((f.q()[s * 2 + 1] - zu).abs())
                 .max((hist[s] - zr).abs());
             // The road's deflection under the wheel is −z_r; forces agree too.
-            err = err.max((f.road_deflection[s] + zr).abs());
+            err = err.max((f.road_deflection()[s] + zr).abs());
             scale = scale.max(zu.abs());
-            assert!((f.contact_force[s] - r.contact_force[s]).abs() < 1e-6 * kt * scale.max(1e-6));
+            assert!(
+                (f.contact_force()[s] - r.contact_force()[s]).abs() < 1e-6 * kt * scale.max(1e-6)
+            );
         }
         assert!(scale > 1e-3);
         assert!(
@@ -665,9 +667,9 @@ mod tests {
             )
             .unwrap();
             let e = it.vehicles[0]
-                .q
+                .q()
                 .iter()
-                .zip(&f.q)
+                .zip(f.q())
                 .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             assert!(
                 e < last || e < 1e-14,

@@ -5,8 +5,10 @@
 //! * [`vehicle`] — a vehicle as plain matrices plus contact points, and its per-step update.
 //! * [`road`] — what a road must answer each step, and the rigid road.
 //! * [`linear_road`] — a flexible road from sparse M, C, K and its surface (the FE pavement, reduced roads).
+//! * [`history`] — zeroed history buffers (huge-page backed on Linux when large).
 //! * [`pass`] — one whole pass: all vehicles, all steps, one call.
 
+pub mod history;
 pub mod linear_road;
 pub mod newmark;
 pub mod pass;
@@ -14,9 +16,12 @@ pub mod profile;
 pub mod road;
 pub mod vehicle;
 
+pub use history::HistoryBuffer;
 pub use linear_road::{LinearRoad, SurfaceGrid};
 pub use newmark::Newmark;
-pub use pass::{simulate_pass, Coupling, PassOptions, PassOutput, VehicleOutput};
+pub use pass::{
+    simulate_pass, Coupling, PassOptions, PassOutput, VehicleOutput, VEHICLE_HISTORIES,
+};
 pub use profile::RoughnessProfile;
 pub use road::{RigidRoad, Road, RoadResponse};
 pub use vehicle::{Contact, VehicleModel, VehicleRun};

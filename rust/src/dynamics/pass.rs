@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::dynamics::history::HistoryBuffer;
 use crate::dynamics::newmark::Newmark;
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::road::{ContactPlace, Road, RoadResponse};
@@ -39,21 +40,128 @@ pub enum Coupling {
     Iterative { eps: f64, max_iter: usize },
 }
 
-/// Time histories of one vehicle, row-major (sample, DOF) or (sample, contact).
+/// Time histories of one vehicle, row-major (sample, DOF) or (sample, contact), all in one buffer
+/// (one allocation, huge-page backed when large: see [`HistoryBuffer`]).
 #[derive(Debug, Clone)]
 pub struct VehicleOutput {
     pub n_dof: usize,
     pub n_contacts: usize,
-    pub q: Vec<f64>,
-    pub v: Vec<f64>,
-    pub a: Vec<f64>,
+    pub n_samples: usize,
+    buf: HistoryBuffer,
+}
+
+/// The histories of a vehicle, in buffer order: name and values per sample.
+pub const VEHICLE_HISTORIES: [&str; 7] = [
+    "q",
+    "v",
+    "a",
+    "contact_force",
+    "road_deflection",
+    "roughness",
+    "contact_x",
+];
+
+/// Mutable views of all histories at once (see the accessors of [`VehicleOutput`] for units).
+pub struct HistoriesMut<'a> {
+    pub q: &'a mut [f64],
+    pub v: &'a mut [f64],
+    pub a: &'a mut [f64],
+    pub contact_force: &'a mut [f64],
+    pub road_deflection: &'a mut [f64],
+    pub roughness: &'a mut [f64],
+    pub contact_x: &'a mut [f64],
+}
+
+impl VehicleOutput {
+    pub fn zeroed(n_dof: usize, n_contacts: usize, n_samples: usize) -> Self {
+        let len = n_samples * (3 * n_dof + 4 * n_contacts);
+        VehicleOutput {
+            n_dof,
+            n_contacts,
+            n_samples,
+            buf: HistoryBuffer::zeroed(len),
+        }
+    }
+
+    /// (start, values per sample) of each history in [`VEHICLE_HISTORIES`] order.
+    pub fn layout(&self) -> [(usize, usize); 7] {
+        let (bn, bc) = (
+            self.n_samples * self.n_dof,
+            self.n_samples * self.n_contacts,
+        );
+        let (n, c) = (self.n_dof, self.n_contacts);
+        [
+            (0, n),
+            (bn, n),
+            (2 * bn, n),
+            (3 * bn, c),
+            (3 * bn + bc, c),
+            (3 * bn + 2 * bc, c),
+            (3 * bn + 3 * bc, c),
+        ]
+    }
+
+    fn part(&self, k: usize) -> &[f64] {
+        let (start, width) = self.layout()[k];
+        &self.buf.as_slice()[start..start + width * self.n_samples]
+    }
+
+    /// Displacements from static equilibrium (m, rad).
+    pub fn q(&self) -> &[f64] {
+        self.part(0)
+    }
+    /// Velocities (m/s, rad/s).
+    pub fn v(&self) -> &[f64] {
+        self.part(1)
+    }
+    /// Accelerations (m/s², rad/s²).
+    pub fn a(&self) -> &[f64] {
+        self.part(2)
+    }
     /// Total compressive tyre force (static + dynamic), N.
-    pub contact_force: Vec<f64>,
+    pub fn contact_force(&self) -> &[f64] {
+        self.part(3)
+    }
     /// Downward road deflection under the contact (m), zero on a rigid road.
-    pub road_deflection: Vec<f64>,
-    /// Roughness elevation under the contact (m) and the contact's position along the road (m).
-    pub roughness: Vec<f64>,
-    pub contact_x: Vec<f64>,
+    pub fn road_deflection(&self) -> &[f64] {
+        self.part(4)
+    }
+    /// Roughness elevation under the contact (m).
+    pub fn roughness(&self) -> &[f64] {
+        self.part(5)
+    }
+    /// The contact's position along the road (m).
+    pub fn contact_x(&self) -> &[f64] {
+        self.part(6)
+    }
+
+    pub fn histories_mut(&mut self) -> HistoriesMut<'_> {
+        let (bn, bc) = (
+            self.n_samples * self.n_dof,
+            self.n_samples * self.n_contacts,
+        );
+        let s = self.buf.as_mut_slice();
+        let (q, s) = s.split_at_mut(bn);
+        let (v, s) = s.split_at_mut(bn);
+        let (a, s) = s.split_at_mut(bn);
+        let (contact_force, s) = s.split_at_mut(bc);
+        let (road_deflection, s) = s.split_at_mut(bc);
+        let (roughness, contact_x) = s.split_at_mut(bc);
+        HistoriesMut {
+            q,
+            v,
+            a,
+            contact_force,
+            road_deflection,
+            roughness,
+            contact_x,
+        }
+    }
+
+    /// The whole buffer (for bindings that expose the histories as views of one allocation).
+    pub fn into_buffer(self) -> HistoryBuffer {
+        self.buf
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -195,17 +303,7 @@ pub fn simulate_pass(
         let mut state = vec![0.0; 3 * n];
         state[..n].copy_from_slice(&run.q0);
         state[n..2 * n].copy_from_slice(&run.v0);
-        let out = VehicleOutput {
-            n_dof: n,
-            n_contacts: nc,
-            q: vec![0.0; ns * n],
-            v: vec![0.0; ns * n],
-            a: vec![0.0; ns * n],
-            contact_force: vec![0.0; ns * nc],
-            road_deflection: vec![0.0; ns * nc],
-            roughness: vec![0.0; ns * nc],
-            contact_x: vec![0.0; ns * nc],
-        };
+        let out = VehicleOutput::zeroed(n, nc, ns);
         lives.push(Live {
             q_new: vec![0.0; n],
             x0: run.x0,
@@ -275,6 +373,23 @@ pub fn simulate_pass(
             &d[o..o + st.nc],
             &places[o..o + st.nc],
         );
+    }
+
+    if road.is_rigid() && !opts.contact_loss {
+        // Vehicles on a rigid road do not interact: each runs its whole pass alone, in a tight loop.
+        let nv = lives.len();
+        for (vi, live) in lives.iter_mut().enumerate() {
+            rigid_run(live, vi, nv, profile, nm, opts, limit)?;
+        }
+        if let Some(p) = &opts.progress {
+            p.store(opts.n_steps, Ordering::Relaxed);
+        }
+        return Ok(PassOutput {
+            dt,
+            n_samples: ns,
+            vehicles: lives.into_iter().map(|l| l.out).collect(),
+            iterations: vec![0; ns],
+        });
     }
 
     let mut iterations = vec![0usize; ns];
@@ -385,7 +500,7 @@ pub fn simulate_pass(
                 &places[o..o + nc],
             );
             for j in 0..nc {
-                p_force[o + j] = live.out.contact_force[step * nc + j];
+                p_force[o + j] = live.out.contact_force()[step * nc + j];
             }
         }
         if opts.contact_loss {
@@ -393,7 +508,7 @@ pub fn simulate_pass(
             for (vi, live) in lives.iter_mut().enumerate() {
                 let nc = live.stepper.nc;
                 for j in 0..nc {
-                    let v = &mut live.out.contact_force[step * nc + j];
+                    let v = &mut live.out.histories_mut().contact_force[step * nc + j];
                     *v = v.max(0.0);
                     p_force[offsets[vi] + j] = *v;
                 }
@@ -414,11 +529,128 @@ pub fn simulate_pass(
     })
 }
 
+/// One vehicle's whole pass on a rigid road (sample 0 already recorded): each step samples the
+/// roughness under the contacts, forms the road input f = k∘r + c∘ṙ, and takes the Newmark step as one
+/// product q₁ = [P | S]·[q; q̇; q̈; f]. The contacts' paths are checked against the profile before the
+/// loop, so the loop itself has no error paths except divergence.
+fn rigid_run(
+    live: &mut Live,
+    vi: usize,
+    n_vehicles: usize,
+    profile: &RoughnessProfile,
+    nm: &Newmark,
+    opts: &PassOptions,
+    limit: f64,
+) -> Result<()> {
+    let (n, nc) = (live.stepper.n, live.stepper.nc);
+    let n_steps = opts.n_steps;
+    let dt = nm.dt;
+    let a = nm.constants();
+    // A contact's x is linear in time: inside the profile at both ends means inside throughout.
+    let t_end = n_steps as f64 * dt;
+    for j in 0..nc {
+        for (step, t) in [(0, 0.0), (n_steps, t_end)] {
+            let x = live.x0 + live.speed * t + live.dir * live.cx[j];
+            if profile.sample(live.track[j], x).is_none() {
+                // Report the first step outside, as the general loop would.
+                let first = (0..=n_steps)
+                    .find(|&s| {
+                        let x = live.x0 + live.speed * (s as f64 * dt) + live.dir * live.cx[j];
+                        profile.sample(live.track[j], x).is_none()
+                    })
+                    .unwrap_or(step);
+                let t = first as f64 * dt;
+                let x = live.x0 + live.speed * t + live.dir * live.cx[j];
+                let (lo, hi) = profile.extent();
+                return Err(HbrError::Simulation {
+                    step: first,
+                    time: t,
+                    message: format!(
+                        "vehicle {vi}, contact {j} is at x = {x:.3} m, outside the roughness profile [{lo:.3}, {hi:.3}] m; \
+                         lengthen the profile or shorten the pass"
+                    ),
+                });
+            }
+        }
+    }
+    let m3 = 3 * n;
+    // x = [q; q̇; q̈; f]: the state and this step's road input, the operand of the step product.
+    let mut x = vec![0.0; m3 + nc];
+    x[..m3].copy_from_slice(&live.state);
+    let mut q1 = vec![0.0; n];
+    let mut rough = vec![0.0; nc];
+    let st = &live.stepper;
+    let out = live.out.histories_mut();
+    for step in 1..=n_steps {
+        if step % 1024 == 0 {
+            if let Some(c) = &opts.cancel {
+                if c.load(Ordering::Relaxed) {
+                    return Err(HbrError::Simulation {
+                        step,
+                        time: step as f64 * dt,
+                        message: "cancelled".into(),
+                    });
+                }
+            }
+            if let Some(p) = &opts.progress {
+                p.store((vi * n_steps + step) / n_vehicles, Ordering::Relaxed);
+            }
+        }
+        let t = step as f64 * dt;
+        for j in 0..nc {
+            let xc = live.x0 + live.speed * t + live.dir * live.cx[j];
+            // Checked above: the contact is on the profile.
+            let (r, slope) = profile.sample(live.track[j], xc).unwrap_or((0.0, 0.0));
+            rough[j] = r;
+            x[m3 + j] = st.k[j] * r + st.c[j] * (slope * live.speed);
+            out.contact_x[step * nc + j] = xc;
+        }
+        st.step_displacement(&x, &mut q1);
+        let (q, rest) = x.split_at_mut(n);
+        let (v, rest) = rest.split_at_mut(n);
+        let (acc, f) = rest.split_at_mut(n);
+        let mut ok = true;
+        for i in 0..n {
+            let a1 = a[0] * (q1[i] - q[i]) - a[2] * v[i] - a[3] * acc[i];
+            v[i] += a[6] * acc[i] + a[7] * a1;
+            acc[i] = a1;
+            q[i] = q1[i];
+            // NaN fails both comparisons.
+            ok &= q1[i].abs() <= limit && v[i].abs() < f64::INFINITY;
+        }
+        if !ok {
+            let i = (0..n)
+                .find(|&i| !(q[i].abs() <= limit && v[i].is_finite()))
+                .unwrap_or(0);
+            return Err(HbrError::Simulation {
+                step,
+                time: t,
+                message: format!(
+                    "vehicle {vi}: DOF {i} diverged (q = {:e}, limit {limit:e}); reduce dt or check the model",
+                    q[i]
+                ),
+            });
+        }
+        out.q[step * n..(step + 1) * n].copy_from_slice(q);
+        out.v[step * n..(step + 1) * n].copy_from_slice(v);
+        out.a[step * n..(step + 1) * n].copy_from_slice(acc);
+        for j in 0..nc {
+            let dof = st.dof[j];
+            // P = P_s + k(u_g − z) + c(u̇_g − ż) with k·u_g + c·u̇_g = f (the road deflection stays 0).
+            out.contact_force[step * nc + j] =
+                st.p_static[j] + f[j] - st.k[j] * q[dof] - st.c[j] * v[dof];
+            out.roughness[step * nc + j] = rough[j];
+        }
+    }
+    live.state.copy_from_slice(&x[..m3]);
+    Ok(())
+}
+
 /// Store sample `step` of a vehicle; the contact force follows from the tyre law on the new state.
 fn record(live: &mut Live, step: usize, f: &[f64], r: &[f64], d: &[f64], places: &[ContactPlace]) {
     let (n, nc) = (live.stepper.n, live.stepper.nc);
     let st = &live.stepper;
-    let out = &mut live.out;
+    let out = live.out.histories_mut();
     out.q[step * n..(step + 1) * n].copy_from_slice(&live.state[..n]);
     out.v[step * n..(step + 1) * n].copy_from_slice(&live.state[n..2 * n]);
     out.a[step * n..(step + 1) * n].copy_from_slice(&live.state[2 * n..]);
@@ -667,9 +899,80 @@ mod tests {
             },
         )
         .unwrap();
-        assert!(out.vehicles[0].q.iter().all(|&v| v == 0.0));
-        let p = &out.vehicles[0].contact_force;
+        assert!(out.vehicles[0].q().iter().all(|&v| v == 0.0));
+        let p = &out.vehicles[0].contact_force();
         assert!(p.iter().all(|&v| (v - 440.0 * 9.81).abs() < 1e-9));
+    }
+
+    /// A rigid road that does not say so: the pass goes through the general contact solve.
+    struct UndeclaredRigidRoad;
+    impl Road for UndeclaredRigidRoad {
+        fn is_rigid(&self) -> bool {
+            false
+        }
+        fn start(&mut self, _: &[ContactPlace], _: &[f64], _: &Newmark) -> Result<()> {
+            Ok(())
+        }
+        fn predict(
+            &mut self,
+            s: usize,
+            t: f64,
+            p: &[ContactPlace],
+            out: &mut RoadResponse,
+        ) -> Result<()> {
+            RigidRoad.predict(s, t, p, out)
+        }
+        fn commit(&mut self, _: &[ContactPlace], _: &[f64]) -> Result<()> {
+            Ok(())
+        }
+    }
+
+    /// The rigid road's own loop (one product per step, no contact solve) and the general loop give
+    /// the same pass, for two vehicles driving in opposite directions.
+    #[test]
+    fn rigid_fast_path_equals_the_general_loop() {
+        let prof = sine_profile(0.01, 3.7, 300.0, 0.05);
+        let nm = Newmark::average_acceleration(1e-3).unwrap();
+        let opts = PassOptions {
+            n_steps: 4000,
+            ..Default::default()
+        };
+        let runs = [
+            VehicleRun {
+                model: quarter_car(150.0),
+                x0: 20.0,
+                y0: 0.0,
+                speed: 12.0,
+                q0: vec![0.002, -0.001],
+                v0: vec![0.0, 0.05],
+            },
+            VehicleRun {
+                model: quarter_car(80.0),
+                x0: 280.0,
+                y0: 0.0,
+                speed: -15.0,
+                q0: vec![0.0; 2],
+                v0: vec![0.0; 2],
+            },
+        ];
+        let fast = simulate_pass(&runs, &mut RigidRoad, &prof, &nm, &opts).unwrap();
+        let general = simulate_pass(&runs, &mut UndeclaredRigidRoad, &prof, &nm, &opts).unwrap();
+        for (f, g) in fast.vehicles.iter().zip(&general.vehicles) {
+            let scale = g.q().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(scale > 1e-3);
+            for (name, a, b, tol) in [
+                ("q", f.q(), g.q(), 1e-12 * scale),
+                ("contact_force", f.contact_force(), g.contact_force(), 1e-6),
+                ("roughness", f.roughness(), g.roughness(), 1e-15),
+                ("contact_x", f.contact_x(), g.contact_x(), 1e-12),
+            ] {
+                let e = a
+                    .iter()
+                    .zip(b)
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                assert!(e <= tol, "{name}: fast and general paths differ by {e}");
+            }
+        }
     }
 
     /// A massless spring road, preloaded by the static loads (it deflects by (P − P_s)/k), under an
@@ -750,7 +1053,7 @@ mod tests {
             &opts,
         )
         .unwrap();
-        let (a, b) = (&flex.vehicles[0].q, &series.vehicles[0].q);
+        let (a, b) = (flex.vehicles[0].q(), series.vehicles[0].q());
         let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let err = a
             .iter()
@@ -763,10 +1066,12 @@ mod tests {
         );
         // The spring's deflection is the dynamic force over its stiffness; forces agree with the series tyre.
         let v = &flex.vehicles[0];
-        let ps = v.contact_force[0];
-        for s in 1..v.contact_force.len() {
-            assert!((v.road_deflection[s] * kr - (v.contact_force[s] - ps)).abs() < 1e-6 * ps);
-            assert!((v.contact_force[s] - series.vehicles[0].contact_force[s]).abs() < 1e-6 * ps);
+        let ps = v.contact_force()[0];
+        for s in 1..v.contact_force().len() {
+            assert!((v.road_deflection()[s] * kr - (v.contact_force()[s] - ps)).abs() < 1e-6 * ps);
+            assert!(
+                (v.contact_force()[s] - series.vehicles[0].contact_force()[s]).abs() < 1e-6 * ps
+            );
         }
     }
 
@@ -837,7 +1142,7 @@ mod tests {
         )
         .unwrap();
         assert!(
-            free.vehicles[0].contact_force.iter().any(|&p| p < 0.0),
+            free.vehicles[0].contact_force().iter().any(|&p| p < 0.0),
             "without contact loss the tyre pulls"
         );
         let opts = PassOptions {
@@ -853,9 +1158,9 @@ mod tests {
         )
         .unwrap();
         let v = &out.vehicles[0];
-        assert!(v.contact_force.iter().all(|&p| p >= 0.0));
+        assert!(v.contact_force().iter().all(|&p| p >= 0.0));
         let lifted: Vec<usize> = (0..out.n_samples)
-            .filter(|&s| v.contact_force[s] == 0.0)
+            .filter(|&s| v.contact_force()[s] == 0.0)
             .collect();
         assert!(
             lifted.len() > 20,
@@ -866,9 +1171,9 @@ mod tests {
         let (ms, mu, ks, cs) = (400.0, 40.0, 2.0e4, 1.5e3);
         let ps = (ms + mu) * 9.81;
         for &s in lifted.iter().filter(|&&s| s > 0) {
-            let (zs, zu) = (v.q[2 * s], v.q[2 * s + 1]);
-            let (vs, vu) = (v.v[2 * s], v.v[2 * s + 1]);
-            let res = mu * v.a[2 * s + 1] - (ks * (zs - zu) + cs * (vs - vu) - ps);
+            let (zs, zu) = (v.q()[2 * s], v.q()[2 * s + 1]);
+            let (vs, vu) = (v.v()[2 * s], v.v()[2 * s + 1]);
+            let res = mu * v.a()[2 * s + 1] - (ks * (zs - zu) + cs * (vs - vu) - ps);
             assert!(res.abs() < 1e-6 * ps, "sample {s}: residual {res}");
         }
     }

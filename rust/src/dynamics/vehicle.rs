@@ -110,10 +110,8 @@ pub struct VehicleStepper {
     /// Leading dimension of `p` and `s`: n rounded up to a multiple of 4 (zero rows below n), so each
     /// column is whole SIMD lanes and the fixed-size kernels below apply.
     ld: usize,
-    /// n × 3n, column-major, padded to `ld` rows.
-    p: Vec<f64>,
-    /// n × nc, column-major, padded to `ld` rows.
-    s: Vec<f64>,
+    /// [P | S]: n × (3n + nc), column-major, padded to `ld` rows (P's 3n columns, then S's nc).
+    ps: Vec<f64>,
     /// Per-contact (DOF, k, c, static force).
     pub dof: Vec<usize>,
     pub k: Vec<f64>,
@@ -181,8 +179,7 @@ impl VehicleStepper {
             n,
             nc,
             ld,
-            p: padded(&p_mat),
-            s: padded(&s_mat),
+            ps: [padded(&p_mat), padded(&s_mat)].concat(),
             dof: model.contacts.iter().map(|c| c.dof).collect(),
             k: model.contacts.iter().map(|c| c.k).collect(),
             c: model.contacts.iter().map(|c| c.c).collect(),
@@ -212,13 +209,21 @@ impl VehicleStepper {
     #[inline]
     pub fn free_displacement(&self, state: &[f64], out: &mut [f64]) {
         out.fill(0.0);
-        gemv_acc(self.ld, &self.p, state, out);
+        gemv_acc(self.ld, &self.ps[..self.ld * 3 * self.n], state, out);
     }
 
     /// Add S·f to q.
     #[inline]
     pub fn add_input(&self, f: &[f64], q: &mut [f64]) {
-        gemv_acc(self.ld, &self.s, f, q);
+        gemv_acc(self.ld, &self.ps[self.ld * 3 * self.n..], f, q);
+    }
+
+    /// The whole step's displacement in one product: q₁ = [P | S]·[q; q̇; q̈; f] (`x` has 3n + nc
+    /// values; written to `out`).
+    #[inline]
+    pub fn step_displacement(&self, x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        gemv_acc(self.ld, &self.ps, x, out);
     }
 }
 

@@ -1,0 +1,178 @@
+//! Zeroed buffers for time histories.
+//!
+//! A 10 s pass of a bus at dt = 1 ms writes about 4 MB of history. Fresh memory is faulted in page
+//! by page on first write, and on virtual machines a 4 KB page fault costs about 2 µs: the faults of
+//! one rigid pass (~1000) cost as much as its integration. On Linux, buffers of 4 MB and more are
+//! therefore mapped at a 2 MB boundary and advised for transparent huge pages (`MADV_HUGEPAGE`),
+//! which turns a thousand faults into a few. Elsewhere, or when the kernel declines, the buffer is an
+//! ordinary zeroed allocation; the contents are the same either way.
+
+/// A zero-initialised buffer of f64 that does not move while it lives.
+pub struct HistoryBuffer {
+    inner: Inner,
+}
+
+enum Inner {
+    Heap(Vec<f64>),
+    #[cfg(target_os = "linux")]
+    Mapped(mapped::Mapped),
+}
+
+/// Buffers of at least this size (bytes) are huge-page candidates.
+const HUGE_THRESHOLD: usize = 4 << 20;
+
+impl HistoryBuffer {
+    /// `len` zeros.
+    pub fn zeroed(len: usize) -> Self {
+        #[cfg(target_os = "linux")]
+        if len * std::mem::size_of::<f64>() >= HUGE_THRESHOLD {
+            if let Some(m) = mapped::Mapped::new(len) {
+                return HistoryBuffer {
+                    inner: Inner::Mapped(m),
+                };
+            }
+        }
+        HistoryBuffer {
+            inner: Inner::Heap(vec![0.0; len]),
+        }
+    }
+
+    /// Whether the buffer was mapped with the huge-page advice (a diagnostic for benchmarks).
+    pub fn is_mapped(&self) -> bool {
+        !matches!(self.inner, Inner::Heap(_))
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        match &self.inner {
+            Inner::Heap(v) => v,
+            #[cfg(target_os = "linux")]
+            Inner::Mapped(m) => m.as_slice(),
+        }
+    }
+
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        match &mut self.inner {
+            Inner::Heap(v) => v,
+            #[cfg(target_os = "linux")]
+            Inner::Mapped(m) => m.as_mut_slice(),
+        }
+    }
+}
+
+impl std::fmt::Debug for HistoryBuffer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "HistoryBuffer({} values, mapped: {})",
+            self.as_slice().len(),
+            self.is_mapped()
+        )
+    }
+}
+
+impl Clone for HistoryBuffer {
+    fn clone(&self) -> Self {
+        let mut b = HistoryBuffer::zeroed(self.as_slice().len());
+        b.as_mut_slice().copy_from_slice(self.as_slice());
+        b
+    }
+}
+
+#[cfg(target_os = "linux")]
+mod mapped {
+    use std::ptr::NonNull;
+
+    const HUGE_PAGE: usize = 2 << 20;
+
+    /// An anonymous private mapping (zero-filled by the kernel), `len` f64 from a 2 MB boundary.
+    pub struct Mapped {
+        base: NonNull<libc::c_void>,
+        size: usize,
+        data: NonNull<f64>,
+        len: usize,
+    }
+
+    // SAFETY: the mapping is owned exclusively by this value (like a Box); access goes through
+    // &self / &mut self.
+    unsafe impl Send for Mapped {}
+    unsafe impl Sync for Mapped {}
+
+    impl Mapped {
+        pub fn new(len: usize) -> Option<Self> {
+            let bytes = len.checked_mul(std::mem::size_of::<f64>())?;
+            let used = bytes.div_ceil(HUGE_PAGE) * HUGE_PAGE;
+            // One huge page of slack lets the data start at a 2 MB boundary.
+            let size = used.checked_add(HUGE_PAGE)?;
+            // SAFETY: a fresh anonymous mapping; no existing memory is touched.
+            let base = unsafe {
+                libc::mmap(
+                    std::ptr::null_mut(),
+                    size,
+                    libc::PROT_READ | libc::PROT_WRITE,
+                    libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                    -1,
+                    0,
+                )
+            };
+            if base == libc::MAP_FAILED {
+                return None;
+            }
+            let start = (base as usize).div_ceil(HUGE_PAGE) * HUGE_PAGE;
+            let data = start as *mut f64;
+            // SAFETY: [start, start + used) lies inside the mapping (start - base < HUGE_PAGE).
+            // The advice may be refused (THP disabled); the memory is usable either way.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, used, libc::MADV_HUGEPAGE);
+            }
+            Some(Mapped {
+                base: NonNull::new(base)?,
+                size,
+                data: NonNull::new(data)?,
+                len,
+            })
+        }
+
+        pub fn as_slice(&self) -> &[f64] {
+            // SAFETY: `len` f64 from `data` are inside the mapping, zero-initialised by the kernel,
+            // aligned (a 2 MB boundary) and borrowed with self.
+            unsafe { std::slice::from_raw_parts(self.data.as_ptr(), self.len) }
+        }
+
+        pub fn as_mut_slice(&mut self) -> &mut [f64] {
+            // SAFETY: as above, borrowed mutably with self.
+            unsafe { std::slice::from_raw_parts_mut(self.data.as_ptr(), self.len) }
+        }
+    }
+
+    impl Drop for Mapped {
+        fn drop(&mut self) {
+            // SAFETY: base/size are exactly the mapping made in `new`.
+            unsafe {
+                libc::munmap(self.base.as_ptr(), self.size);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn buffers_are_zeroed_writable_and_cloned() {
+        for len in [0usize, 7, 600_000] {
+            let mut b = HistoryBuffer::zeroed(len);
+            assert_eq!(b.as_slice().len(), len);
+            assert!(b.as_slice().iter().all(|&v| v == 0.0));
+            for (i, v) in b.as_mut_slice().iter_mut().enumerate() {
+                *v = i as f64;
+            }
+            let c = b.clone();
+            assert_eq!(c.as_slice(), b.as_slice());
+            assert_eq!(
+                b.is_mapped(),
+                cfg!(target_os = "linux") && len * 8 >= HUGE_THRESHOLD
+            );
+        }
+    }
+}
