@@ -55,7 +55,7 @@ def test_slow_vehicle_follows_the_static_influence_line():
     for step in (0, len(res.t) // 2, len(res.t) - 1):
         x = res.contact_x[step]
         y = road.y_centre + system.contact_y
-        _, d = road.static_preload(x, y, static)
+        _, d = road.static_preload(x, y, static, system.footprints(static))
         assert res.road_deflection[step] == pytest.approx(d, rel=5e-3), step
 
 
@@ -131,8 +131,10 @@ def test_faults_name_step_time_and_vehicle():
     system = sc.bus().system()
     # A vehicle on the approach, offset beyond the road's width: refused at the step it reaches the road.
     veh = system.core_dict(x0=-4.0, speed=10.0, y0=22.0)
+    # The front-left footprint's leading edge reaches the road (x = 0) at t = (0.4 m - L/2) / 10 m/s.
+    step = int(np.ceil((4.0 - system.contact_x[0] - veh["contact_patch_length"][0] / 2) / 10.0 / 1e-3 - 1e-9))
     with pytest.raises(
-        hbr.SimulationError, match=r"step 4\d \(t = 0\.04\d+ s\).*vehicle 0, contact 0 left the road model"
+        hbr.SimulationError, match=rf"step {step} \(t = .*vehicle 0, contact 0 left the road model.*footprint"
     ):
         _core.simulate_pass(
             [veh],
@@ -231,7 +233,9 @@ def test_entry_from_the_rigid_approach_crosses_and_leaves_the_road(profile):
     res = simulate(sc, profile=replace(long, x=long.x - 20.0))
     x_front = res.contact_x[:, 0]
     d = res.road_deflection[:, 0]
-    before, on, after = x_front < 0.0, (x_front > 1.0) & (x_front < 99.0), x_front > 100.0
+    # The footprint (length L) touches the road while its centre is within L/2 of the road's ends.
+    half = sc.bus().system().footprints()["length"][0] / 2
+    before, on, after = x_front < -half, (x_front > 1.0) & (x_front < 99.0), x_front > 100.0 + half
     assert before.any() and on.any() and after.any()
     assert np.all(d[before] == 0.0) and np.all(d[after] == 0.0)
     assert np.all(d[on] > 1e-5)  # the wheel load deflects the road while the wheel is on it

@@ -62,21 +62,50 @@ class FeRoad:
         return out
 
     def static_preload(
-        self, x: np.ndarray, y: np.ndarray, forces: np.ndarray
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        forces: np.ndarray,
+        footprints: dict[str, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Static road displacement under compressive wheel forces (N) at (x, y), and the downward
-        deflection under each of them (m)."""
+        """Static road displacement (m) under compressive wheel forces (N) at (x, y) spread over their
+        ``footprints`` (:meth:`hbr.vehicle.VehicleSystem.footprints`; None: points), and the downward
+        deflection under each of them (m), averaged over the footprint. The weights are the core's, the
+        same the coupled pass uses."""
         m = self.model
+        weights = self.footprint_weights(x, y, footprints)
         f = np.zeros(m.n_free)
-        for xi, yi, p in zip(x, y, forces, strict=True):
-            f += m.point_load(float(xi), float(yi), -float(p))
+        for (dofs, w), p in zip(weights, forces, strict=True):
+            np.add.at(f, dofs, -float(p) * w)
         u = m.factor().solve(f)
-        d = np.empty(len(x))
-        for i, (xi, yi) in enumerate(zip(x, y, strict=True)):
-            dofs, w = m.surface_interpolation(float(xi), float(yi))
-            keep = dofs >= 0
-            d[i] = -float(w[keep] @ u[dofs[keep]])
+        d = np.array([-float(w @ u[dofs]) for dofs, w in weights])
         return u, d
+
+    def footprint_weights(
+        self, x: np.ndarray, y: np.ndarray, footprints: dict[str, np.ndarray] | None = None
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(free DOFs, weights) of the surface under each footprint centred at (x, y) (m)."""
+        from hbr import _core
+
+        n = len(x)
+        fp = footprints or {
+            "length": np.zeros(n),
+            "width": np.zeros(n),
+            "count": np.ones(n, int),
+            "spacing": np.zeros(n),
+        }
+        m = self.model
+        return _core.footprint_weights(
+            [float(v) for v in m.x_lines],
+            [float(v) for v in m.y_lines],
+            self.surface_dofs(),
+            [float(v) for v in x],
+            [float(v) for v in y],
+            [float(v) for v in fp["length"]],
+            [float(v) for v in fp["width"]],
+            [int(v) for v in fp["count"]],
+            [float(v) for v in fp["spacing"]],
+        )
 
 
 def fe_road(scenario, pavement=None, mesh=None, progress: bool = False) -> FeRoad:

@@ -88,7 +88,9 @@ class Scenario:
     ``gamma``, ``coupling`` ("monolithic" | "iterative", with ``eps`` and ``max_iter`` for the
     paper's iteration), ``contact_loss`` (tyres cannot pull). FE road ("full"): ``mesh`` preset,
     interlayer ``friction`` (the paper's 0.1–0.9; None = full bond), ``lane`` (1..6), ``entry``
-    ("preloaded" | "approach"), ``pavement_points`` ((x, y) m where the road's surface displacement is
+    ("preloaded" | "approach"), ``tyre_contact`` ("patch": each tyre presses on a footprint sized by the
+    contact pressure, :attr:`hbr.vehicle.Bus.contact_pressure`; "point": point forces, as in the
+    paper — their deflection does not converge as the mesh is refined), ``pavement_points`` ((x, y) m where the road's surface displacement is
     recorded over time; default the quarter points of the lane's left wheel track). ``distance`` None
     means 100 m on the rigid road and as far as the FE road allows on the full one.
     """
@@ -115,6 +117,7 @@ class Scenario:
     eps: float = 0.01
     max_iter: int = 50
     entry: str = "preloaded"
+    tyre_contact: str = "patch"
     pavement_points: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
@@ -170,6 +173,7 @@ class Scenario:
             raise ValueError(f"lead_in must be a non-negative distance in m, got {self.lead_in!r}")
         _choice("coupling", self.coupling, COUPLINGS)
         _choice("entry", self.entry, ENTRIES)
+        _choice("tyre_contact", self.tyre_contact, ("patch", "point"))
         if self.pavement_points is not None:
             pts = self.pavement_points
             if not all(isinstance(p, tuple | list) and len(p) == 2 for p in pts):
@@ -200,7 +204,8 @@ class Scenario:
 
     def bus(self) -> Bus:
         seated = tuple(p.build() for p in self.passengers)
-        return Bus.ik301(self.load, passengers=None).with_passengers(*seated)
+        point = {"contact_pressure": 0.0} if self.tyre_contact == "point" else {}
+        return Bus.ik301(self.load, passengers=None, **point).with_passengers(*seated)
 
     # ---- I/O ----------------------------------------------------------------------------------
 
@@ -232,7 +237,7 @@ class Scenario:
                 "entry": "entry",
                 "pavement_points": "pavement_points",
             },
-            "vehicle": {"load": "load", "speed_kmh": "speed_kmh"},
+            "vehicle": {"load": "load", "speed_kmh": "speed_kmh", "tyre_contact": "tyre_contact"},
             "simulation": {
                 "dt": "dt",
                 "distance": "distance",

@@ -196,6 +196,10 @@ class BusGeometry:
       stiffer); ``tyres_front_per_side`` 1, ``tyres_rear_per_side`` 2 (dual tyres).
     - ``body_length`` 12.0 m, ``body_width`` 2.55 m, body front 3.6 + 2.6 m overhang ahead of the CG:
       a seat outside this rectangle is refused.
+    - ``tyre_width`` 0.22 m: the contact width of one tyre (a 295/80 R22.5 bus tyre, section width
+      0.295 m, touches the road over about 0.22 m); ``dual_spacing`` 0.33 m: centre distance of the two
+      tyres of a dual pair. With the contact pressure (:attr:`Bus.contact_pressure`) they give each
+      tyre's footprint on the FE road.
     """
 
     wheelbase: float = 6.0
@@ -211,9 +215,12 @@ class BusGeometry:
     body_length: float = 12.0
     body_width: float = 2.55
     front_overhang: float = 2.6
+    tyre_width: float = 0.22
+    dual_spacing: float = 0.33
 
     def __post_init__(self) -> None:
         for attr in (
+            "tyre_width",
             "wheelbase",
             "cg_to_front_axle",
             "track_front",
@@ -225,6 +232,13 @@ class BusGeometry:
         ):
             _positive(f"BusGeometry.{attr}", getattr(self, attr))
         _non_negative("BusGeometry.front_overhang", self.front_overhang)
+        if (self.tyres_front_per_side > 1 or self.tyres_rear_per_side > 1) and not (
+            self.dual_spacing >= self.tyre_width
+        ):
+            raise ValueError(
+                f"BusGeometry.dual_spacing must be at least tyre_width = {self.tyre_width} m (the tyres of "
+                f"a pair cannot overlap), got {self.dual_spacing}"
+            )
         if not self.cg_to_front_axle < self.wheelbase:
             raise ValueError(
                 f"BusGeometry.cg_to_front_axle must lie between the axles (0, {self.wheelbase}) m, "
@@ -312,6 +326,12 @@ class VehicleSystem:
     contact_track: np.ndarray
     #: output points: name -> row vector mapping q to the point's vertical displacement
     seat_rows: dict[str, np.ndarray] = field(default_factory=dict)
+    #: tyre footprints on a flexible road: contact pressure (Pa; 0 = point contacts, as in the paper),
+    #: per contact the tyres side by side, their contact width (m) and centre spacing (m)
+    contact_pressure: float = 0.0
+    contact_tyres: np.ndarray | None = None
+    contact_tyre_width: np.ndarray | None = None
+    contact_tyre_spacing: np.ndarray | None = None
     #: passengers: name -> (seat, passenger, index of m1 DOF, index of m2 DOF)
     passengers: dict[str, tuple[Seat, Passenger, int, int]] = field(default_factory=dict)
 
@@ -387,11 +407,49 @@ class VehicleSystem:
                 f"need dt <= 1/({points_per_period:g}·f) = {limit:.3g} s"
             )
 
+    def footprints(self, forces: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Each contact's footprint (the core's ``contact_patch_*`` arrays): ``count`` tyres side by side
+        at ``spacing`` (m), each a rectangle ``width`` (m) across and ``length`` (m) along the road that
+        carries its share of the static force (N; default: :meth:`static_state`) at the contact
+        pressure: length = P / (pressure · count · width). The footprint keeps this size during the pass
+        (the linear model's contact patch). Zero pressure: points (length = width = 0)."""
+        nc = len(self.contact_dof)
+        if forces is None:
+            forces = self.static_state()[1]
+        forces = np.asarray(forces, float)
+        count = np.ones(nc, int) if self.contact_tyres is None else np.asarray(self.contact_tyres, int)
+        if self.contact_pressure == 0:
+            zeros = np.zeros(nc)
+            return {"length": zeros, "width": zeros, "count": np.ones(nc, int), "spacing": zeros}
+        pressure = _positive("contact_pressure", self.contact_pressure)
+        width = np.asarray(self.contact_tyre_width, float) if self.contact_tyre_width is not None else None
+        if width is None or width.shape != (nc,) or not np.all(width > 0):
+            raise ValueError(
+                f"contact_tyre_width must give a positive width (m) for each of the {nc} contacts when "
+                f"contact_pressure > 0, got {self.contact_tyre_width!r}"
+            )
+        spacing = (
+            np.zeros(nc) if self.contact_tyre_spacing is None else np.asarray(self.contact_tyre_spacing, float)
+        )
+        if np.any(forces <= 0):
+            raise ValueError(f"footprints need compressive static tyre forces, got {forces} N")
+        return {
+            "length": forces / (pressure * count * width),
+            "width": width,
+            "count": count,
+            "spacing": np.where(count > 1, spacing, 0.0),
+        }
+
     def core_dict(self, *, x0: float, speed: float, y0: float = 0.0) -> dict[str, object]:
         """The dict the core's ``simulate_pass`` takes, starting at static equilibrium."""
         _, forces = self.static_state()
         n = self.n
+        fp = self.footprints(forces)
         return {
+            "contact_patch_length": [float(v) for v in fp["length"]],
+            "contact_patch_width": [float(v) for v in fp["width"]],
+            "contact_patch_count": [int(v) for v in fp["count"]],
+            "contact_patch_spacing": [float(v) for v in fp["spacing"]],
             "M": np.ascontiguousarray(self.M),
             "C": np.ascontiguousarray(self.C),
             "K": np.ascontiguousarray(self.K),
@@ -437,6 +495,10 @@ class Bus:
     geometry: BusGeometry = field(default_factory=BusGeometry)
     passengers: tuple[tuple[Passenger, Seat], ...] = ()
     name: str = "bus"
+    #: Tyre–road contact pressure (Pa) that sizes the footprints on the FE road: 0.7 MPa, the standard
+    #: design tyre pressure of asphalt pavement design (China's BZZ-100 axle, JTG D50). 0: point
+    #: contacts, as in the paper. An ASSUMPTION (the paper gives none); the rigid road ignores it.
+    contact_pressure: float = 0.7e6
 
     def __post_init__(self) -> None:
         for attr in (
@@ -453,6 +515,7 @@ class Bus:
             _positive(f"Bus.{attr}", getattr(self, attr))
         _non_negative("Bus.airbag_c", self.airbag_c)
         _non_negative("Bus.tyre_c", self.tyre_c)
+        _non_negative("Bus.contact_pressure", self.contact_pressure)
         names = [p.name for p, _ in self.passengers]
         if len(set(names)) != len(names):
             raise ValueError(f"passenger names must be unique, got {names}")
@@ -611,6 +674,10 @@ class Bus:
             contact_track=np.array([t[4] for t in tyres]),
             seat_rows=seat_rows,
             passengers=people,
+            contact_pressure=float(self.contact_pressure),
+            contact_tyres=np.array([t[5] for t in tyres]),
+            contact_tyre_width=np.full(len(tyres), g.tyre_width),
+            contact_tyre_spacing=np.full(len(tyres), g.dual_spacing),
         )
 
     def modes(self) -> list[Mode]:

@@ -25,6 +25,7 @@ fn main() {
             y: 0.0,
             track: j % 2,
             static_force: 3e4,
+            footprint: Footprint::POINT,
         })
         .collect();
     let model = VehicleModel {

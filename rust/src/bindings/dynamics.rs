@@ -9,8 +9,8 @@ use pyo3::types::{PyDict, PyList};
 use faer::sparse::SparseColMat;
 
 use crate::dynamics::{
-    simulate_pass, Contact, Coupling, HistoryBuffer, LinearRoad, Newmark, PassOptions, RigidRoad,
-    Road, RoughnessProfile, SurfaceGrid, VehicleModel, VehicleOutput, VehicleRun,
+    simulate_pass, Contact, Coupling, Footprint, HistoryBuffer, LinearRoad, Newmark, PassOptions,
+    RigidRoad, Road, RoughnessProfile, SurfaceGrid, VehicleModel, VehicleOutput, VehicleRun,
     VEHICLE_HISTORIES,
 };
 use crate::sparse::{Ordering, SparseCholesky};
@@ -35,6 +35,54 @@ fn square(d: &Bound<'_, PyDict>, key: &str, what: &str) -> PyResult<(usize, Vec<
 fn vec1(d: &Bound<'_, PyDict>, key: &str, what: &str) -> PyResult<Vec<f64>> {
     let a: PyReadonlyArray1<f64> = item(d, key, what)?.extract()?;
     Ok(a.as_array().to_vec())
+}
+
+/// Per-contact footprints from the optional keys "contact_patch_length", "contact_patch_width" (m),
+/// "contact_patch_count" and "contact_patch_spacing" (m); points when absent.
+fn footprints(d: &Bound<'_, PyDict>, nc: usize, what: &str) -> PyResult<Vec<Footprint>> {
+    let mut fp = vec![Footprint::POINT; nc];
+    let get = |key: &str| -> PyResult<Option<Vec<f64>>> {
+        match d.get_item(key)? {
+            None => Ok(None),
+            Some(a) => {
+                let a: Vec<f64> = a.extract()?;
+                if a.len() != nc {
+                    return Err(PyValueError::new_err(format!(
+                        "{what}.{key} has {} values for {nc} contacts",
+                        a.len()
+                    )));
+                }
+                Ok(Some(a))
+            }
+        }
+    };
+    for (key, set) in [
+        (
+            "contact_patch_length",
+            (|f: &mut Footprint, v: f64| f.length = v) as fn(&mut Footprint, f64),
+        ),
+        ("contact_patch_width", |f, v| f.width = v),
+        ("contact_patch_spacing", |f, v| f.spacing = v),
+    ] {
+        if let Some(a) = get(key)? {
+            for (f, v) in fp.iter_mut().zip(a) {
+                set(f, v);
+            }
+        }
+    }
+    if let Some(c) = d.get_item("contact_patch_count")? {
+        let c: Vec<usize> = c.extract()?;
+        if c.len() != nc {
+            return Err(PyValueError::new_err(format!(
+                "{what}.contact_patch_count has {} values for {nc} contacts",
+                c.len()
+            )));
+        }
+        for (f, v) in fp.iter_mut().zip(c) {
+            f.count = v;
+        }
+    }
+    Ok(fp)
 }
 
 fn vehicle_run(d: &Bound<'_, PyDict>, what: &str) -> PyResult<VehicleRun> {
@@ -69,6 +117,7 @@ fn vehicle_run(d: &Bound<'_, PyDict>, what: &str) -> PyResult<VehicleRun> {
             dof.len()
         )));
     }
+    let footprints = footprints(d, dof.len(), what)?;
     let contacts = (0..dof.len())
         .map(|j| Contact {
             dof: dof[j],
@@ -78,6 +127,7 @@ fn vehicle_run(d: &Bound<'_, PyDict>, what: &str) -> PyResult<VehicleRun> {
             y: v[3][j],
             track: track[j],
             static_force: v[4][j],
+            footprint: footprints[j],
         })
         .collect();
     Ok(VehicleRun {
@@ -298,6 +348,66 @@ fn simulate_pass_py<'py>(
     Ok((list, info))
 }
 
+/// footprint_weights(surface_x, surface_y, surface_dof, x, y, length, width, count, spacing)
+///
+/// The road-surface weights of footprints centred at (x[i], y[i]) (see SurfaceGrid::locate_footprint):
+/// a list of (dofs int64, weights) per footprint, the same weights the coupled pass uses.
+#[pyfunction]
+#[pyo3(name = "footprint_weights")]
+#[allow(clippy::too_many_arguments)]
+fn footprint_weights_py<'py>(
+    py: Python<'py>,
+    surface_x: Vec<f64>,
+    surface_y: Vec<f64>,
+    surface_dof: PyReadonlyArray2<'py, i64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    length: Vec<f64>,
+    width: Vec<f64>,
+    count: Vec<usize>,
+    spacing: Vec<f64>,
+) -> PyResult<Bound<'py, PyList>> {
+    let n = x.len();
+    for (name, len) in [
+        ("y", y.len()),
+        ("length", length.len()),
+        ("width", width.len()),
+        ("count", count.len()),
+        ("spacing", spacing.len()),
+    ] {
+        if len != n {
+            return Err(PyValueError::new_err(format!(
+                "footprint_weights: {name} has {len} values, x has {n}"
+            )));
+        }
+    }
+    let sd = surface_dof.as_array();
+    let surface = SurfaceGrid {
+        dof: sd.iter().map(|&v| usize::try_from(v).ok()).collect(),
+        xs: surface_x,
+        ys: surface_y,
+    };
+    surface.validate(usize::MAX).map_err(super::to_py)?;
+    let out = PyList::empty(py);
+    for i in 0..n {
+        let fp = Footprint {
+            length: length[i],
+            width: width[i],
+            count: count[i],
+            spacing: spacing[i],
+        };
+        fp.validate(&format!("footprint[{i}]"))
+            .map_err(super::to_py)?;
+        let w = surface
+            .locate_footprint(x[i], y[i], &fp)
+            .map_err(|m| PyValueError::new_err(format!("footprint[{i}]: {m}")))?;
+        let dofs: Vec<i64> = w.iter().map(|e| e.0 as i64).collect();
+        let wts: Vec<f64> = w.iter().map(|e| e.1).collect();
+        out.append((dofs.into_pyarray(py), wts.into_pyarray(py)))?;
+    }
+    Ok(out)
+}
+
 /// Owns a vehicle's history buffer; the numpy arrays of [`histories`] are views of it (their base).
 #[pyclass(name = "HistoryBuffer", module = "hbr._core", frozen)]
 struct HistoryOwner {
@@ -329,6 +439,7 @@ fn histories(py: Python<'_>, v: VehicleOutput) -> PyResult<Bound<'_, PyDict>> {
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<HistoryOwner>()?;
+    m.add_function(wrap_pyfunction!(footprint_weights_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_pass_py, m)?)?;
     Ok(())
 }

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use faer::sparse::SparseColMat;
 
 use crate::dynamics::newmark::Newmark;
-use crate::dynamics::road::{ContactPlace, Road, RoadResponse};
+use crate::dynamics::road::{ContactPlace, Footprint, Road, RoadResponse};
 use crate::error::{HbrError, Result};
 use crate::sparse::{Factor, Ordering, SparseCholesky};
 
@@ -73,23 +73,49 @@ impl SurfaceGrid {
     /// Bilinear weights of the surface cell under (x, y). Ok(empty) before or after the road along x;
     /// an error when the point is on the road's length but beyond its width.
     pub fn locate(&self, x: f64, y: f64) -> std::result::Result<Weights, String> {
-        let Some((ix, fx)) = cell(&self.xs, x) else {
+        self.locate_footprint(x, y, &Footprint::POINT)
+    }
+
+    /// Weights of a footprint centred at (x, y): the average of each surface node's bilinear shape
+    /// function over the footprint (exact: the shape functions are products of 1-D hats, and so are
+    /// their integrals over rectangles). They sum to the share of the footprint that lies on the road:
+    /// 1 on it, less while a tyre rolls on from (or off to) the rigid approach, 0 off it. An error when
+    /// the footprint reaches beyond the road's width.
+    pub fn locate_footprint(
+        &self,
+        x: f64,
+        y: f64,
+        fp: &Footprint,
+    ) -> std::result::Result<Weights, String> {
+        let wx = hat_weights(&self.xs, x - fp.length / 2.0, x + fp.length / 2.0, 1.0);
+        if wx.is_empty() {
             return Ok(Vec::new());
-        };
-        let Some((iy, fy)) = cell(&self.ys, y) else {
-            return Err(format!(
-                "y = {y:.3} m is outside the road's width [{:.3}, {:.3}] m",
-                self.ys[0],
-                self.ys[self.ys.len() - 1]
-            ));
-        };
+        }
+        let (y0, y1) = (self.ys[0], self.ys[self.ys.len() - 1]);
+        let mut wy: Vec<(usize, f64)> = Vec::with_capacity(4 * fp.count);
+        for off in fp.offsets() {
+            let (lo, hi) = (y + off - fp.width / 2.0, y + off + fp.width / 2.0);
+            if !(lo >= y0 && hi <= y1) {
+                return Err(format!(
+                    "y = {y:.3} m (footprint across [{:.3}, {:.3}] m) is outside the road's width [{y0:.3}, {y1:.3}] m",
+                    y + fp.offsets().next().unwrap_or(0.0) - fp.width / 2.0,
+                    y - fp.offsets().next().unwrap_or(0.0) + fp.width / 2.0,
+                ));
+            }
+            for (i, w) in hat_weights(&self.ys, lo, hi, 1.0 / fp.count as f64) {
+                match wy.iter_mut().find(|e| e.0 == i) {
+                    Some(e) => e.1 += w,
+                    None => wy.push((i, w)),
+                }
+            }
+        }
         let nx = self.xs.len();
-        let mut w = Vec::with_capacity(4);
-        for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
-            for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
-                let wt = wx * wy;
+        let mut w = Vec::with_capacity(wx.len() * wy.len());
+        for &(iy, wyv) in &wy {
+            for &(ix, wxv) in &wx {
+                let wt = wxv * wyv;
                 if wt != 0.0 {
-                    if let Some(d) = self.dof[(iy + dy) * nx + ix + dx] {
+                    if let Some(d) = self.dof[iy * nx + ix] {
                         w.push((d, wt));
                     }
                 }
@@ -97,6 +123,46 @@ impl SurfaceGrid {
         }
         Ok(w)
     }
+}
+
+/// (node, weight): `scale` × the average over [lo, hi] of each node's 1-D hat function on the grid
+/// `coords` (the part of the interval off the grid contributes nothing); a zero-length interval gives
+/// the linear interpolation weights at that point. Empty when the interval misses the grid.
+fn hat_weights(coords: &[f64], lo: f64, hi: f64, scale: f64) -> Vec<(usize, f64)> {
+    let n = coords.len();
+    let len = hi - lo;
+    if !(len > 0.0) {
+        return match cell(coords, lo) {
+            Some((i, f)) => [(i, scale * (1.0 - f)), (i + 1, scale * f)]
+                .into_iter()
+                .filter(|e| e.1 != 0.0)
+                .collect(),
+            None => Vec::new(),
+        };
+    }
+    let (a, b) = (lo.max(coords[0]), hi.min(coords[n - 1]));
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    if !(b > a) {
+        return out;
+    }
+    let mut add = |i: usize, w: f64| match out.last_mut() {
+        Some(e) if e.0 == i => e.1 += w,
+        _ => out.push((i, w)),
+    };
+    let mut i = coords.partition_point(|&c| c <= a).clamp(1, n - 1) - 1;
+    while i < n - 1 && coords[i] < b {
+        let (l, h) = (a.max(coords[i]), b.min(coords[i + 1]));
+        if h > l {
+            let hc = coords[i + 1] - coords[i];
+            // ∫ of the rising hat (node i + 1) over [l, h]; the falling one (node i) takes the rest.
+            let right = ((h - coords[i]).powi(2) - (l - coords[i]).powi(2)) / (2.0 * hc);
+            let left = (h - l) - right;
+            add(i, scale * left / len);
+            add(i + 1, scale * right / len);
+        }
+        i += 1;
+    }
+    out
 }
 
 /// y = M·xm + C·xc. M and C are symmetric and stored whole, so row i of the product is column i of the
@@ -352,7 +418,7 @@ impl Road for LinearRoad {
         for (o, p) in out.iter_mut().zip(places) {
             let w = self
                 .surface
-                .locate(p.x, p.y)
+                .locate_footprint(p.x, p.y, &p.footprint)
                 .map_err(|msg| HbrError::Simulation {
                     step: 0,
                     time: 0.0,
@@ -392,7 +458,7 @@ impl Road for LinearRoad {
         for p in places {
             let w = self
                 .surface
-                .locate(p.x, p.y)
+                .locate_footprint(p.x, p.y, &p.footprint)
                 .map_err(|msg| HbrError::Simulation {
                     step,
                     time: t,
@@ -403,6 +469,9 @@ impl Road for LinearRoad {
                 })?;
             self.weights.push(w);
         }
+        // Keep every column this step needs, and those of the cells just crossed, in the cache.
+        let need: usize = self.weights.iter().map(Vec::len).sum();
+        self.capacity = self.capacity.max(2 * need);
         let nc = places.len();
         for (ci, w) in self.weights.iter().enumerate() {
             let (mut d0, mut v0) = (0.0, 0.0);
@@ -510,6 +579,7 @@ mod tests {
                 y: 0.0,
                 track: 0,
                 static_force: 0.0,
+                footprint: Footprint::POINT,
             }],
         }
     }
@@ -598,6 +668,7 @@ mod tests {
                 y: 0.0,
                 track: 0,
                 static_force: 0.0,
+                footprint: Footprint::POINT,
             }],
         };
         // Same initial physical state: road at rest, so y = z_u.
@@ -682,6 +753,85 @@ mod tests {
             last < 1e-9 * scale,
             "iteration at eps 1e-8 is {last} from the exact step"
         );
+    }
+
+    /// The footprint weights average the surface's bilinear interpolant exactly: on a non-uniform grid
+    /// a field that is a product of linear functions is interpolated exactly, so the weighted nodal
+    /// values must equal the field's analytic mean over the footprint's rectangles.
+    #[test]
+    fn footprint_weights_are_exact_area_averages() {
+        let xs = vec![0.0, 0.3, 0.45, 1.0, 1.2, 2.0, 3.1];
+        let ys = vec![-1.0, -0.6, -0.1, 0.35, 0.5, 1.0];
+        let (nx, ny) = (xs.len(), ys.len());
+        let s = SurfaceGrid {
+            xs: xs.clone(),
+            ys: ys.clone(),
+            dof: (0..nx * ny).map(Some).collect(),
+        };
+        let fx = |x: f64| 0.7 + 1.3 * x;
+        let fy = |y: f64| -0.2 + 2.1 * y;
+        let u: Vec<f64> = (0..ny)
+            .flat_map(|iy| (0..nx).map(move |ix| (ix, iy)))
+            .map(|(ix, iy)| fx(xs[ix]) * fy(ys[iy]))
+            .collect();
+        // Mean of a linear function over [a, b] is its value at the midpoint.
+        let cases = [
+            (1.1, 0.2, Footprint::POINT),
+            (
+                0.8,
+                0.1,
+                Footprint {
+                    length: 0.37,
+                    width: 0.21,
+                    count: 1,
+                    spacing: 0.0,
+                },
+            ),
+            (
+                2.2,
+                -0.05,
+                Footprint {
+                    length: 0.9,
+                    width: 0.25,
+                    count: 2,
+                    spacing: 0.6,
+                },
+            ),
+        ];
+        for (x, y, fp) in cases {
+            let w = s.locate_footprint(x, y, &fp).unwrap();
+            let total: f64 = w.iter().map(|e| e.1).sum();
+            assert!((total - 1.0).abs() < 1e-14, "weights sum to {total}");
+            let got: f64 = w.iter().map(|&(d, wt)| wt * u[d]).sum();
+            let want = fx(x) * fp.offsets().map(|o| fy(y + o)).sum::<f64>() / fp.count as f64;
+            assert!((got - want).abs() < 1e-13, "{fp:?}: {got} vs {want}");
+        }
+        // A footprint rolling on from the rigid approach: the weights are the share on the road.
+        let fp = Footprint {
+            length: 0.4,
+            width: 0.2,
+            count: 1,
+            spacing: 0.0,
+        };
+        let w = s.locate_footprint(0.05, 0.0, &fp).unwrap();
+        let total: f64 = w.iter().map(|e| e.1).sum();
+        assert!((total - 0.25 / 0.4).abs() < 1e-14);
+        assert!(s.locate_footprint(-0.2, 0.0, &fp).unwrap().is_empty());
+        // Dual tyres reaching past the edge are refused, naming the footprint's extent.
+        let dual = Footprint {
+            count: 2,
+            spacing: 0.35,
+            ..fp
+        };
+        let err = s.locate_footprint(1.0, 0.8, &dual).unwrap_err();
+        assert!(err.contains("outside the road's width"), "{err}");
+        assert!(Footprint {
+            spacing: 0.1,
+            ..dual
+        }
+        .validate("fp")
+        .is_err());
+        assert!(Footprint { length: -1.0, ..fp }.validate("fp").is_err());
     }
 
     #[test]

@@ -23,5 +23,5 @@ pub use pass::{
     simulate_pass, Coupling, PassOptions, PassOutput, VehicleOutput, VEHICLE_HISTORIES,
 };
 pub use profile::RoughnessProfile;
-pub use road::{RigidRoad, Road, RoadResponse};
+pub use road::{ContactPlace, Footprint, RigidRoad, Road, RoadResponse};
 pub use vehicle::{Contact, VehicleModel, VehicleRun};

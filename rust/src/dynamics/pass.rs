@@ -8,7 +8,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::dynamics::history::HistoryBuffer;
 use crate::dynamics::newmark::Newmark;
 use crate::dynamics::profile::RoughnessProfile;
-use crate::dynamics::road::{ContactPlace, Road, RoadResponse};
+use crate::dynamics::road::{ContactPlace, Footprint, Road, RoadResponse};
 use crate::dynamics::vehicle::{VehicleRun, VehicleStepper};
 use crate::error::{HbrError, Result};
 
@@ -184,6 +184,7 @@ struct Live {
     cx: Vec<f64>,
     cy: Vec<f64>,
     track: Vec<usize>,
+    footprint: Vec<Footprint>,
     out: VehicleOutput,
 }
 
@@ -218,6 +219,7 @@ fn sample_contacts(
             y,
             vehicle: vi,
             contact: j,
+            footprint: live.footprint[j],
         });
     }
     Ok(())
@@ -313,6 +315,7 @@ pub fn simulate_pass(
             cx: run.model.contacts.iter().map(|c| c.x).collect(),
             cy: run.model.contacts.iter().map(|c| c.y).collect(),
             track: run.model.contacts.iter().map(|c| c.track).collect(),
+            footprint: run.model.contacts.iter().map(|c| c.footprint).collect(),
             stepper,
             state,
             out,
@@ -864,6 +867,7 @@ mod tests {
                 y: 0.0,
                 track: 0,
                 static_force: (ms + mu) * 9.81,
+                footprint: Footprint::POINT,
             }],
         }
     }

@@ -7,6 +7,7 @@
 use nalgebra::DMatrix;
 
 use crate::dynamics::newmark::Newmark;
+use crate::dynamics::road::Footprint;
 use crate::error::{HbrError, Result};
 
 /// One tyre contact of a vehicle.
@@ -24,6 +25,8 @@ pub struct Contact {
     pub track: usize,
     /// Static compressive force (N) in equilibrium under gravity.
     pub static_force: f64,
+    /// Footprint on a flexible road (a point by default).
+    pub footprint: Footprint,
 }
 
 /// Matrices (row-major, n × n) and contacts of one vehicle.
@@ -82,6 +85,8 @@ impl VehicleModel {
                     ),
                 ));
             }
+            ct.footprint
+                .validate(&format!("{name}.contacts[{i}].footprint"))?;
         }
         Ok(())
     }
