@@ -90,7 +90,8 @@ class Scenario:
     interlayer ``friction`` (the paper's 0.1–0.9; None = full bond), ``lane`` (1..6), ``entry``
     ("preloaded" | "approach"), ``tyre_contact`` ("patch": each tyre presses on a footprint sized by the
     contact pressure, :attr:`hbr.vehicle.Bus.contact_pressure`; "point": point forces, as in the
-    paper — their deflection does not converge as the mesh is refined), ``pavement_points`` ((x, y) m where the road's surface displacement is
+    paper — their deflection does not converge as the mesh is refined), ``pavement_points`` ((x, y) m
+    where the road's surface displacement is
     recorded over time; default the quarter points of the lane's left wheel track). ``distance`` None
     means 100 m on the rigid road and as far as the FE road allows on the full one.
     """

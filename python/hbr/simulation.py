@@ -343,9 +343,8 @@ def simulate(
     r0 = np.array([np.interp(x, profile.x, tracks[t]) for x, t in zip(cx, system.contact_track, strict=True)])
     u0, d0 = None, np.zeros(len(cx))
     if road is not None and sc.entry == "preloaded":
-        footprints = {
-            key: np.asarray(vehicle[f"contact_patch_{key}"]) for key in ("length", "width", "count", "spacing")
-        }
+        keys = ("length", "width", "count", "spacing")
+        footprints = {key: np.asarray(vehicle[f"contact_patch_{key}"]) for key in keys}
         u0, d0 = road.static_preload(cx, cy, vehicle["contact_static_force"], footprints)
     vehicle["q0"] = system.static_displacement(r0 - d0)
     kwargs: dict[str, object] = {

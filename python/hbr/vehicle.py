@@ -428,9 +428,9 @@ class VehicleSystem:
                 f"contact_tyre_width must give a positive width (m) for each of the {nc} contacts when "
                 f"contact_pressure > 0, got {self.contact_tyre_width!r}"
             )
-        spacing = (
-            np.zeros(nc) if self.contact_tyre_spacing is None else np.asarray(self.contact_tyre_spacing, float)
-        )
+        spacing = np.zeros(nc)
+        if self.contact_tyre_spacing is not None:
+            spacing = np.asarray(self.contact_tyre_spacing, float)
         if np.any(forces <= 0):
             raise ValueError(f"footprints need compressive static tyre forces, got {forces} N")
         return {
