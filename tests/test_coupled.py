@@ -243,3 +243,53 @@ def test_entry_from_the_rigid_approach_crosses_and_leaves_the_road(profile):
     assert res.info["evaluated_distance_m"] == pytest.approx(100.0 + 0.5 + 6.0)
     s = res.summary()
     assert set(s["contact_lost_s"]) == set(res.contact_names)
+
+
+def _bisect(lines, k):
+    v = np.asarray(lines, float)
+    for _ in range(k):
+        v = np.sort(np.concatenate([v, (v[1:] + v[:-1]) / 2]))
+    return tuple(v)
+
+
+@pytest.mark.slow
+def test_footprint_deflection_converges_with_the_mesh():
+    """The mesh-dependent part of a tyre's force is k_t times the road's deflection under it, so the
+    contact force converges with the mesh exactly when that deflection does. Nested uniform refinement
+    (every element halved in x, y and z) of a small pavement (the paper's asphalt and base on 1 m of its
+    soil) under a wheel load: a footprint's deflection converges (observed order > 1.2 for a 0.5 m
+    square, whose edges are resolved from the first mesh; shrinking changes for a single tyre), while a
+    point force's grows without bound (the 3-D point-load singularity)."""
+    from hbr.pavement import MeshSpec
+    from hbr.road_models import FeRoad
+
+    paper = Pavement.wang2020(friction=None)
+    soil = replace(paper.layers[-1], thickness=1.0)
+    pav = Pavement(
+        (*paper.layers[:3], soil), length=4.0, width=3.0, wheel_tracks=(1.5,), bonding=(np.inf,) * 3
+    )
+    x0 = [0, 0.6, 1.1, 1.5, 1.75, 2.0, 2.25, 2.5, 2.9, 3.4, 4.0]
+    y0 = [0, 0.5, 0.95, 1.25, 1.5, 1.75, 2.05, 2.5, 3.0]
+    one = np.ones(1)
+    footprints = {
+        "square": {"length": 0.5 * one, "width": 0.5 * one, "count": one.astype(int), "spacing": 0 * one},
+        "tyre": {"length": 0.19 * one, "width": 0.22 * one, "count": one.astype(int), "spacing": 0 * one},
+        "point": None,
+    }
+    d = {name: [] for name in footprints}
+    for k in range(3):
+        spec = MeshSpec(
+            x_lines=_bisect(x0, k), y_lines=_bisect(y0, k), nz=(2**k, 2**k, 2**k, 3 * 2**k), snap_tracks=False
+        )
+        road = FeRoad(pav.build(mesh=spec), length=4.0, y_centre=1.5, record_names=[], record_dofs=[])
+        for name, fp in footprints.items():
+            _, dk = road.static_preload(np.array([2.0]), np.array([1.5]), np.array([33.0e3]), fp)
+            d[name].append(float(dk[0]))
+    steps = {name: np.diff(v) for name, v in d.items()}
+    assert all(np.all(s > 0) for s in steps.values())  # stiff coarse meshes: deflection grows with refinement
+    order = np.log2(steps["square"][0] / steps["square"][1])
+    assert order > 1.2, (d, order)
+    extrapolated = d["square"][2] + steps["square"][1] / (2**order - 1)
+    assert d["square"][2] == pytest.approx(extrapolated, rel=0.03)
+    assert steps["tyre"][1] < 0.75 * steps["tyre"][0], d
+    assert steps["point"][1] > 1.5 * steps["point"][0], d
