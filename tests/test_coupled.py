@@ -293,3 +293,36 @@ def test_footprint_deflection_converges_with_the_mesh():
     assert d["square"][2] == pytest.approx(extrapolated, rel=0.03)
     assert steps["tyre"][1] < 0.75 * steps["tyre"][0], d
     assert steps["point"][1] > 1.5 * steps["point"][0], d
+
+
+def test_a_long_pass_reports_progress_and_can_be_stopped():
+    sc = Scenario(road_model="full", mesh="coarse")
+    road = fe_road(sc)
+    system = sc.bus().system()
+    calls = []
+
+    class Stop(Exception):
+        pass
+
+    def progress(done, total):
+        calls.append((done, total))
+        if len(calls) == 3:
+            raise Stop  # as Ctrl-C would: the pass is cancelled and the exception re-raised
+
+    with pytest.raises(Stop):
+        _core.simulate_pass(
+            [system.core_dict(x0=10.0, speed=10.0, y0=road.y_centre)],
+            0.0,
+            0.05,
+            np.zeros((2, 3000)),
+            1e-3,
+            0.25,
+            0.5,
+            10_000,
+            road="linear",
+            road_data=road.core_data(),
+            progress=progress,
+        )
+    steps = [c[0] for c in calls]
+    assert len(calls) == 3 and all(c[1] == 10_000 for c in calls)
+    assert steps == sorted(steps) and steps[-1] < 10_000

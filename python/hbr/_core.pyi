@@ -1,5 +1,7 @@
 """Type stubs of the compiled core ``hbr._core`` (hand-written; keep in step with rust/src/bindings)."""
 
+from collections.abc import Callable
+
 class HbrCoreError(Exception): ...
 class FactorizationError(HbrCoreError): ...
 class SimulationError(HbrCoreError): ...
@@ -24,14 +26,35 @@ def simulate_pass(
     eps: float = 0.01,
     max_iter: int = 50,
     contact_loss: bool = False,
+    progress: Callable[[int, int], object] | None = None,
 ) -> tuple[list[dict[str, object]], dict[str, object]]:
     """One whole pass in the core (GIL released). Each vehicle dict: "M", "C", "K" (n, n), "contact_dof",
     "contact_track", "contact_k", "contact_c", "contact_x", "contact_y", "contact_static_force", "x0",
-    "y0", "speed", "q0", "v0". road: "rigid" or "linear" (road_data: "n", "K"/"M"/"C" CSC tuples,
-    "surface_x", "surface_y", "surface_dof", optional "node_xyz", "dof_node", "record", "u0",
-    "parallel"). Returns per-vehicle arrays ("q", "v", "a", "contact_force", "road_deflection",
-    "roughness", "contact_x") and info ("iterations"; for a linear road "road_history", "n_solves",
-    "solve_s", "pass_s", "nnz_l", "factor_s", "road_final")."""
+    "y0", "speed", "q0", "v0", optional footprints "contact_patch_length", "contact_patch_width" (m),
+    "contact_patch_count", "contact_patch_spacing" (m). road: "rigid" or "linear" (road_data: "n",
+    "K"/"M"/"C" CSC tuples, "surface_x", "surface_y", "surface_dof", optional "node_xyz", "dof_node",
+    "record", "u0", "parallel"). ``progress(steps_done, n_steps)`` is called about twice a second while
+    the pass runs; an exception it raises, or Ctrl-C, cancels the pass and is re-raised. Returns
+    per-vehicle arrays ("q", "v", "a", "contact_force", "road_deflection", "roughness", "contact_x":
+    views of one :class:`HistoryBuffer`) and info ("iterations"; for a linear road "road_history",
+    "n_solves", "solve_s", "pass_s", "nnz_l", "factor_s", "road_final")."""
+
+class HistoryBuffer:
+    """Owner of one vehicle's histories (the base object of its arrays)."""
+
+def footprint_weights(
+    surface_x: list[float],
+    surface_y: list[float],
+    surface_dof: object,
+    x: list[float],
+    y: list[float],
+    length: list[float],
+    width: list[float],
+    count: list[int],
+    spacing: list[float],
+) -> list[tuple[object, object]]:
+    """(free DOFs, weights) of the road surface under each footprint centred at (x, y), as the coupled
+    pass uses them."""
 
 # --- sparse (rust/src/bindings/sparse.rs) -------------------------------------------------------------
 import numpy as np  # noqa: E402

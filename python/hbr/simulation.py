@@ -7,6 +7,8 @@
 from __future__ import annotations
 
 import json
+import sys
+import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -263,6 +265,35 @@ class Result:
             )
 
 
+class _PassProgress:
+    """The core calls this with (steps done, steps) while a pass runs: one updating line on stderr."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.t0 = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        elapsed = time.perf_counter() - self.t0
+        left = f", about {elapsed / done * (total - done):.0f} s left" if done else ""
+        print(
+            f"\r[hbr] pass on the {self.label}: step {done}/{total} ({100 * done / total:.0f} %), "
+            f"{elapsed:.0f} s{left}   ",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
+        self.shown = True
+
+    def finish(self) -> None:
+        if self.shown:
+            print(
+                f"\r[hbr] pass on the {self.label}: done in {time.perf_counter() - self.t0:.1f} s" + " " * 30,
+                file=sys.stderr,
+                flush=True,
+            )
+
+
 def simulate(
     scenario: Scenario | None = None,
     *,
@@ -281,7 +312,8 @@ def simulate(
     ``entry="preloaded"`` it starts on the road, 0.5 m from its beginning, in static equilibrium with the
     road deflected under its weight, and drives until its front tyres are 0.5 m from the road's end (or
     ``distance`` m after the lead-in); with ``entry="approach"`` it starts settled on the rigid approach,
-    its front tyres ``lead_in`` m before the road, crosses the road and leaves it.
+    its front tyres ``lead_in`` m before the road, crosses the road and leaves it. ``progress``: report
+    the FE road's build and the pass's steps on stderr. Ctrl-C stops a running pass (KeyboardInterrupt).
     """
     from hbr.road_models import END_MARGIN, fe_road
 
@@ -355,6 +387,8 @@ def simulate(
     }
     if road is not None:
         kwargs.update(road="linear", road_data=road.core_data(u0))
+    if progress:
+        kwargs["progress"] = _PassProgress(f"{sc.road_model} road, {sc.coupling} coupling")
     (out,), core_info = _core.simulate_pass(
         [vehicle],
         float(profile.x[0]),
@@ -366,6 +400,8 @@ def simulate(
         n_steps,
         **kwargs,
     )
+    if progress:
+        kwargs["progress"].finish()
     t = np.arange(n_steps + 1) * sc.dt
     seats, humans, positions = {}, {}, {}
     for name, (seat, person, i1, i2) in system.passengers.items():

@@ -67,7 +67,7 @@ def run(args) -> int:
         file=sys.stderr,
     )
     t0 = time.perf_counter()
-    result = simulate(sc)
+    result = simulate(sc, progress=sc.road_model != "rigid")
     t_sim = time.perf_counter() - t0
     summary = result.summary()
     summary["timing_s"] = {"simulate": t_sim}

@@ -255,7 +255,7 @@ fn linear_road(d: &Bound<'_, PyDict>, nm: &Newmark) -> PyResult<LinearRoad> {
 /// "road_deflection", "roughness", "contact_x"; info has "iterations" (n_samples,) and, for
 /// road="linear", "road_history" (n_samples, n_record), "n_solves", "nnz_l", "factor_s".
 #[pyfunction]
-#[pyo3(name = "simulate_pass", signature = (vehicles, profile_x0, profile_dx, profile_tracks, dt, beta, gamma, n_steps, road="rigid", divergence_limit=1.0e3, road_data=None, coupling="monolithic", eps=0.01, max_iter=50, contact_loss=false))]
+#[pyo3(name = "simulate_pass", signature = (vehicles, profile_x0, profile_dx, profile_tracks, dt, beta, gamma, n_steps, road="rigid", divergence_limit=1.0e3, road_data=None, coupling="monolithic", eps=0.01, max_iter=50, contact_loss=false, progress=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_pass_py<'py>(
     py: Python<'py>,
@@ -274,6 +274,7 @@ fn simulate_pass_py<'py>(
     eps: f64,
     max_iter: usize,
     contact_loss: bool,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyDict>)> {
     let mut runs = Vec::new();
     for (i, v) in vehicles.iter().enumerate() {
@@ -304,18 +305,22 @@ fn simulate_pass_py<'py>(
     };
     let info = PyDict::new(py);
     let out = match road {
-        "rigid" => py
+        "rigid" if progress.is_none() => py
             .detach(move || simulate_pass(&runs, &mut RigidRoad, &profile, &nm, &opts))
             .map_err(super::to_py)?,
+        "rigid" => run_watched(py, &opts, progress, |o| {
+            simulate_pass(&runs, &mut RigidRoad, &profile, &nm, o)
+        })?
+        .map_err(super::to_py)?,
         "linear" => {
             let d =
                 road_data.ok_or_else(|| PyValueError::new_err("road='linear' needs road_data"))?;
             let mut lr = linear_road(&d, &nm)?;
-            let (out, lr, pass_s) = py.detach(move || {
+            let (out, lr, pass_s) = run_watched(py, &opts, progress, move |o| {
                 let t0 = std::time::Instant::now();
-                let out = simulate_pass(&runs, &mut lr as &mut dyn Road, &profile, &nm, &opts);
+                let out = simulate_pass(&runs, &mut lr as &mut dyn Road, &profile, &nm, o);
                 (out, lr, t0.elapsed().as_secs_f64())
-            });
+            })?;
             info.set_item("pass_s", pass_s)?;
             let out = out.map_err(super::to_py)?;
             let nrec = if out.n_samples > 0 {
@@ -406,6 +411,68 @@ fn footprint_weights_py<'py>(
         out.append((dofs.into_pyarray(py), wts.into_pyarray(py)))?;
     }
     Ok(out)
+}
+
+/// Run `work` (a pass) on a worker thread with the GIL released, while this thread waits for it and,
+/// every poll interval, re-attaches to Python to check for Ctrl-C and to call `progress(steps_done,
+/// n_steps)`. Ctrl-C, or an exception raised by the callback, cancels the pass (it stops at its next
+/// step) and is re-raised once the worker has returned. A panic in the worker is reported as an error.
+fn run_watched<T: Send>(
+    py: Python<'_>,
+    opts: &PassOptions,
+    progress: Option<Py<PyAny>>,
+    work: impl FnOnce(&PassOptions) -> T + Send,
+) -> PyResult<T> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::{mpsc, Arc};
+    use std::time::Duration;
+    let done = Arc::new(AtomicUsize::new(0));
+    let cancel = Arc::new(AtomicBool::new(false));
+    let opts = PassOptions {
+        progress: Some(Arc::clone(&done)),
+        cancel: Some(Arc::clone(&cancel)),
+        ..opts.clone()
+    };
+    let n_steps = opts.n_steps;
+    let (result, raised) = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (tx, rx) = mpsc::channel();
+            let worker = scope.spawn(move || {
+                let out = work(&opts);
+                let _ = tx.send(());
+                out
+            });
+            let mut raised: Option<PyErr> = None;
+            let mut wait = Duration::from_millis(5);
+            // Wait for the worker; poll Python at growing intervals (short passes return at once).
+            while let Err(mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(wait) {
+                wait = (wait * 2).min(Duration::from_millis(500));
+                if raised.is_some() {
+                    continue;
+                }
+                Python::attach(|py| {
+                    let step = done.load(Ordering::Relaxed);
+                    let r = py.check_signals().and_then(|()| match &progress {
+                        Some(cb) => cb.call1(py, (step, n_steps)).map(|_| ()),
+                        None => Ok(()),
+                    });
+                    if let Err(e) = r {
+                        cancel.store(true, Ordering::Relaxed);
+                        raised = Some(e);
+                    }
+                });
+            }
+            (worker.join(), raised)
+        })
+    });
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    result.map_err(|_| {
+        pyo3::exceptions::PyRuntimeError::new_err(
+            "internal error: the pass's worker thread panicked",
+        )
+    })
 }
 
 /// Owns a vehicle's history buffer; the numpy arrays of [`histories`] are views of it (their base).
