@@ -42,6 +42,11 @@ def simulate_pass(
 class HistoryBuffer:
     """Owner of one vehicle's histories (the base object of its arrays)."""
 
+def sample_profile(
+    profile_x0: float, profile_dx: float, profile_tracks: object, tracks: list[int], x: list[float]
+) -> tuple[object, object]:
+    """Roughness (m) and slope dr/dx under the points x (m) on the given tracks, as the pass samples them."""
+
 def footprint_weights(
     surface_x: list[float],
     surface_y: list[float],

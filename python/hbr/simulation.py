@@ -371,8 +371,10 @@ def simulate(
     # Start at rest in static equilibrium on the road surface under the tyres: roughness minus the
     # road's static deflection under the vehicle's weight (zero on the rigid road).
     cx, cy = x0 + system.contact_x, y0 + system.contact_y
-    tracks = np.asarray(profile.z, float)
-    r0 = np.array([np.interp(x, profile.x, tracks[t]) for x, t in zip(cx, system.contact_track, strict=True)])
+    tracks = np.ascontiguousarray(profile.z, dtype=float)
+    r0, _ = _core.sample_profile(
+        float(profile.x[0]), float(profile.dx), tracks, [int(t) for t in system.contact_track], list(cx)
+    )
     u0, d0 = None, np.zeros(len(cx))
     if road is not None and sc.entry == "preloaded":
         keys = ("length", "width", "count", "spacing")
@@ -393,7 +395,7 @@ def simulate(
         [vehicle],
         float(profile.x[0]),
         float(profile.dx),
-        np.ascontiguousarray(profile.z, dtype=float),
+        tracks,
         sc.dt,
         sc.beta,
         sc.gamma,

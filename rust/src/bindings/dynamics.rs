@@ -353,6 +353,57 @@ fn simulate_pass_py<'py>(
     Ok((list, info))
 }
 
+/// sample_profile(profile_x0, profile_dx, profile_tracks, tracks, x) -> (r, slope)
+///
+/// The roughness r (m) and slope dr/dx under points x (m) on tracks `tracks`, exactly as the pass
+/// samples them (linear between samples). An error when a point is off the profile.
+#[pyfunction]
+#[pyo3(name = "sample_profile")]
+fn sample_profile_py<'py>(
+    py: Python<'py>,
+    profile_x0: f64,
+    profile_dx: f64,
+    profile_tracks: PyReadonlyArray2<'py, f64>,
+    tracks: Vec<usize>,
+    x: Vec<f64>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let rows: Vec<Vec<f64>> = profile_tracks
+        .as_array()
+        .rows()
+        .into_iter()
+        .map(|r| r.to_vec())
+        .collect();
+    let profile = RoughnessProfile::new(profile_x0, profile_dx, rows).map_err(super::to_py)?;
+    if tracks.len() != x.len() {
+        return Err(PyValueError::new_err(format!(
+            "sample_profile: {} tracks for {} points",
+            tracks.len(),
+            x.len()
+        )));
+    }
+    let (mut r, mut slope) = (Vec::with_capacity(x.len()), Vec::with_capacity(x.len()));
+    for (i, (&t, &xi)) in tracks.iter().zip(&x).enumerate() {
+        if t >= profile.n_tracks() {
+            return Err(PyValueError::new_err(format!(
+                "sample_profile: tracks[{i}] = {t}, the profile has {} track(s)",
+                profile.n_tracks()
+            )));
+        }
+        let (a, b) = profile.extent();
+        let (ri, si) = profile.sample(t, xi).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "sample_profile: x[{i}] = {xi} m is outside the profile [{a}, {b}] m"
+            ))
+        })?;
+        r.push(ri);
+        slope.push(si);
+    }
+    Ok((
+        r.into_pyarray(py).into_any(),
+        slope.into_pyarray(py).into_any(),
+    ))
+}
+
 /// footprint_weights(surface_x, surface_y, surface_dof, x, y, length, width, count, spacing)
 ///
 /// The road-surface weights of footprints centred at (x[i], y[i]) (see SurfaceGrid::locate_footprint):
@@ -507,6 +558,7 @@ fn histories(py: Python<'_>, v: VehicleOutput) -> PyResult<Bound<'_, PyDict>> {
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<HistoryOwner>()?;
     m.add_function(wrap_pyfunction!(footprint_weights_py, m)?)?;
+    m.add_function(wrap_pyfunction!(sample_profile_py, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_pass_py, m)?)?;
     Ok(())
 }
