@@ -102,11 +102,12 @@ def test_example_scenario_file_parses():
 def test_scenario_from_toml_overrides(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(
-        '[road]\nclass = "C"\nseed = 7\n[vehicle]\nload = "no-load"\nspeed_kmh = 54\n'
+        '[road]\nclass = "C"\nseed = 7\n[vehicle]\nload = "no-load"\nspeed_kmh = 54\ntyre_contact = "point"\n'
         '[[passengers]]\nrow = "rear"\n[[passengers]]\nname = "me"\nx = 1.0\ny = 0.45\n'
     )
     sc = Scenario.from_toml(f)
     assert (sc.road_class, sc.seed, sc.load, sc.speed_kmh) == ("C", 7, "no-load", 54)
+    assert sc.bus().contact_pressure == 0.0 and Scenario().bus().contact_pressure > 0
     assert [p.name for p in sc.passengers] == ["rear", "me"]
     f.write_text('[road]\nclas = "C"\n')
     with pytest.raises(ValueError, match="unknown key 'clas' in \\[road\\]"):
@@ -126,6 +127,7 @@ def test_scenario_from_toml_overrides(tmp_path):
         ({"load": "heavy"}, "load"),
         ({"distance": -1.0}, "distance"),
         ({"seed": -3}, "seed"),
+        ({"tyre_contact": "area"}, "tyre_contact"),
     ],
 )
 def test_bad_scenarios(kwargs, match):

@@ -137,6 +137,7 @@ def test_seat_layout():
         ({"airbag_k": 0.0}, "airbag_k"),
         ({"tyre_k": float("nan")}, "tyre_k"),
         ({"front_axle_mass": 0.0}, "front_axle_mass"),
+        ({"contact_pressure": -1.0}, "contact_pressure"),
     ],
 )
 def test_bad_bus_parameters(kwargs, match):
@@ -157,6 +158,10 @@ def test_bad_passenger_and_seat():
         Bus.ik301("heavy")
     with pytest.raises(ValueError, match="cg_to_front_axle"):
         BusGeometry(cg_to_front_axle=7.0)
+    with pytest.raises(ValueError, match="dual_spacing"):
+        BusGeometry(dual_spacing=0.2)
+    with pytest.raises(ValueError, match="tyre_width"):
+        BusGeometry(tyre_width=0.0)
 
 
 def test_dt_check_names_the_mode(bus):
@@ -164,3 +169,23 @@ def test_dt_check_names_the_mode(bus):
     s.check_dt(1e-3)
     with pytest.raises(ValueError, match=r"passenger .* branch 2, 26\.\d+ Hz"):
         s.check_dt(0.01)
+
+
+def test_footprints_carry_the_static_load_at_the_contact_pressure(bus):
+    s = bus.system()
+    _, forces = s.static_state()
+    fp = s.footprints()
+    g = bus.geometry
+    # Front: one tyre per wheel; rear: a dual pair, centres dual_spacing apart.
+    assert list(fp["count"]) == [1, 1, 2, 2]
+    assert np.allclose(fp["spacing"], [0, 0, g.dual_spacing, g.dual_spacing])
+    assert np.allclose(fp["width"], g.tyre_width)
+    # pressure x total footprint area = the static wheel load
+    area = fp["length"] * fp["width"] * fp["count"]
+    assert np.allclose(bus.contact_pressure * area, forces, rtol=1e-12)
+    assert np.all((fp["length"] > 0.1) & (fp["length"] < 0.3))  # a bus tyre's 0.1-0.3 m patch
+    core = s.core_dict(x0=0.0, speed=10.0)
+    assert np.allclose(core["contact_patch_length"], fp["length"])
+    # Zero pressure: point contacts, as in the paper.
+    point = Bus.ik301(contact_pressure=0.0).system().footprints()
+    assert np.all(point["length"] == 0) and np.all(point["width"] == 0)

@@ -24,6 +24,10 @@ def add_parser(sub) -> None:
         "--distance", type=float, help="evaluated distance in m (default: 100 m rigid, the FE road's length)"
     )
     p.add_argument("--lead-in", type=float, help="distance driven before the evaluation starts, m")
+    p.add_argument(
+        "--tyre-contact",
+        help="patch (footprints sized by the contact pressure; default) | point (the paper's)",
+    )
     p.add_argument("--contact-loss", action="store_true", default=None, help="allow loss of tyre contact")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=run)
@@ -55,13 +59,14 @@ def run(args) -> int:
         distance=args.distance,
         lead_in=args.lead_in,
         contact_loss=args.contact_loss,
+        tyre_contact=args.tyre_contact,
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     source = args.scenario or "the paper's case study (default)"
     print(
         f"hbr run: {source}; road model {sc.road_model!r}"
-        + (f" (mesh {sc.mesh!r})" if sc.road_model != "rigid" else "")
+        + (f" (mesh {sc.mesh!r}, tyre contact {sc.tyre_contact!r})" if sc.road_model != "rigid" else "")
         + f", coupling {sc.coupling!r}, class {sc.road_class}, {sc.speed_kmh:g} km/h, load {sc.load}, "
         f"dt {sc.dt:g} s",
         file=sys.stderr,
