@@ -125,6 +125,23 @@ def test_contact_forces_converge_with_dt(profile):
     assert e2 < e1 / 1.6, (e1, e2)
 
 
+def _flat_pass(system, road, n_steps, **kwargs):
+    """The core pass of the bus from x = 10 m on a smooth 150 m profile over the FE road, dt = 1 ms."""
+    kwargs.setdefault("road_data", road.core_data())
+    return _core.simulate_pass(
+        [system.core_dict(x0=10.0, speed=10.0, y0=road.y_centre)],
+        0.0,
+        0.05,
+        np.zeros((2, 3000)),
+        1e-3,
+        0.25,
+        0.5,
+        n_steps,
+        road="linear",
+        **kwargs,
+    )
+
+
 def test_faults_name_step_time_and_vehicle():
     sc = Scenario(road_model="full", mesh="coarse")
     road = fe_road(sc)
@@ -158,18 +175,7 @@ def test_faults_name_step_time_and_vehicle():
     bad[5] = np.nan
     data["K"] = (indptr, indices, bad)
     with pytest.raises(ValueError, match="road K.*NaN"):
-        _core.simulate_pass(
-            [system.core_dict(x0=10.0, speed=10.0, y0=road.y_centre)],
-            0.0,
-            0.05,
-            np.zeros((2, 3000)),
-            1e-3,
-            0.25,
-            0.5,
-            10,
-            road="linear",
-            road_data=data,
-        )
+        _flat_pass(system, road, 10, road_data=data)
 
 
 def test_full_road_summary_and_cli(tmp_path):
@@ -310,19 +316,7 @@ def test_a_long_pass_reports_progress_and_can_be_stopped():
             raise Stop  # as Ctrl-C would: the pass is cancelled and the exception re-raised
 
     with pytest.raises(Stop):
-        _core.simulate_pass(
-            [system.core_dict(x0=10.0, speed=10.0, y0=road.y_centre)],
-            0.0,
-            0.05,
-            np.zeros((2, 3000)),
-            1e-3,
-            0.25,
-            0.5,
-            10_000,
-            road="linear",
-            road_data=road.core_data(),
-            progress=progress,
-        )
+        _flat_pass(system, road, 10_000, progress=progress)
     steps = [c[0] for c in calls]
     assert len(calls) == 3 and all(c[1] == 10_000 for c in calls)
     assert steps == sorted(steps) and steps[-1] < 10_000

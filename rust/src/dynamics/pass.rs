@@ -201,17 +201,9 @@ fn sample_contacts(
     for j in 0..live.stepper.nc {
         let x = live.x0 + live.speed * t + live.dir * live.cx[j];
         let y = live.y0 + live.dir * live.cy[j];
-        let (rr, slope) = profile.sample(live.track[j], x).ok_or_else(|| {
-            let (a, b) = profile.extent();
-            HbrError::Simulation {
-                step,
-                time: t,
-                message: format!(
-                    "vehicle {vi}, contact {j} is at x = {x:.3} m, outside the roughness profile [{a:.3}, {b:.3}] m; \
-                     lengthen the profile or shorten the pass"
-                ),
-            }
-        })?;
+        let (rr, slope) = profile
+            .sample(live.track[j], x)
+            .ok_or_else(|| off_profile(vi, j, step, t, x, profile))?;
         r[j] = rr;
         rdot[j] = slope * live.speed;
         places.push(ContactPlace {
@@ -223,6 +215,40 @@ fn sample_contacts(
         });
     }
     Ok(())
+}
+
+fn off_profile(
+    vi: usize,
+    j: usize,
+    step: usize,
+    t: f64,
+    x: f64,
+    profile: &RoughnessProfile,
+) -> HbrError {
+    let (a, b) = profile.extent();
+    HbrError::Simulation {
+        step,
+        time: t,
+        message: format!(
+            "vehicle {vi}, contact {j} is at x = {x:.3} m, outside the roughness profile [{a:.3}, {b:.3}] m; \
+             lengthen the profile or shorten the pass"
+        ),
+    }
+}
+
+/// The error for a vehicle whose state left the bounds (|q| > limit, or NaN/inf in q or q̇).
+fn diverged(vi: usize, step: usize, t: f64, q: &[f64], v: &[f64], limit: f64) -> HbrError {
+    let i = (0..q.len())
+        .find(|&i| !(q[i].abs() <= limit && v[i].is_finite()))
+        .unwrap_or(0);
+    HbrError::Simulation {
+        step,
+        time: t,
+        message: format!(
+            "vehicle {vi}: DOF {i} diverged (q = {:e}, limit {limit:e}); reduce dt or check the model",
+            q[i]
+        ),
+    }
 }
 
 /// Run the pass. Vehicles interact only through the road.
@@ -482,17 +508,8 @@ pub fn simulate_pass(
                 acc[i] = a1;
                 q[i] = q1;
             }
-            if let Some(i) =
-                (0..n).find(|&i| !(q[i].is_finite() && q[i].abs() <= limit && v[i].is_finite()))
-            {
-                return Err(HbrError::Simulation {
-                    step,
-                    time: t,
-                    message: format!(
-                        "vehicle {vi}: DOF {i} diverged (q = {:e}, limit {limit:e}); reduce dt or check the model",
-                        q[i]
-                    ),
-                });
+            if (0..n).any(|i| !(q[i].abs() <= limit && v[i].is_finite())) {
+                return Err(diverged(vi, step, t, q, v, limit));
             }
             record(
                 live,
@@ -564,15 +581,7 @@ fn rigid_run(
                     .unwrap_or(step);
                 let t = first as f64 * dt;
                 let x = live.x0 + live.speed * t + live.dir * live.cx[j];
-                let (lo, hi) = profile.extent();
-                return Err(HbrError::Simulation {
-                    step: first,
-                    time: t,
-                    message: format!(
-                        "vehicle {vi}, contact {j} is at x = {x:.3} m, outside the roughness profile [{lo:.3}, {hi:.3}] m; \
-                         lengthen the profile or shorten the pass"
-                    ),
-                });
+                return Err(off_profile(vi, j, first, t, x, profile));
             }
         }
     }
@@ -622,17 +631,7 @@ fn rigid_run(
             ok &= q1[i].abs() <= limit && v[i].abs() < f64::INFINITY;
         }
         if !ok {
-            let i = (0..n)
-                .find(|&i| !(q[i].abs() <= limit && v[i].is_finite()))
-                .unwrap_or(0);
-            return Err(HbrError::Simulation {
-                step,
-                time: t,
-                message: format!(
-                    "vehicle {vi}: DOF {i} diverged (q = {:e}, limit {limit:e}); reduce dt or check the model",
-                    q[i]
-                ),
-            });
+            return Err(diverged(vi, step, t, q, v, limit));
         }
         out.q[step * n..(step + 1) * n].copy_from_slice(q);
         out.v[step * n..(step + 1) * n].copy_from_slice(v);
