@@ -258,14 +258,40 @@ def _bisect(lines, k):
     return tuple(v)
 
 
+def _quarter_car(contact_pressure):
+    """A heavy quarter car (one wheel, 3.35 t) as a custom VehicleSystem: one tyre 0.22 m wide."""
+    from hbr.vehicle import VehicleSystem
+
+    ms, mu, ks, cs, kt, ct = 3000.0, 350.0, 4.0e5, 1.2e4, 2.0e6, 300.0
+    return VehicleSystem(
+        dof_names=("z_s", "z_u"),
+        M=np.diag([ms, mu]),
+        C=np.array([[cs, -cs], [-cs, cs]]),
+        K=np.array([[ks, -ks], [-ks, ks]]),
+        gravity=-9.81 * np.array([ms, mu]),
+        contact_names=("wheel",),
+        contact_dof=np.array([1]),
+        contact_k=np.array([kt]),
+        contact_c=np.array([ct]),
+        contact_x=np.array([0.0]),
+        contact_y=np.array([0.0]),
+        contact_track=np.array([0]),
+        contact_pressure=contact_pressure,
+        contact_tyres=np.array([1]),
+        contact_tyre_width=np.array([0.22]),
+        contact_tyre_spacing=np.array([0.0]),
+    )
+
+
 @pytest.mark.slow
-def test_footprint_deflection_converges_with_the_mesh():
-    """The mesh-dependent part of a tyre's force is k_t times the road's deflection under it, so the
-    contact force converges with the mesh exactly when that deflection does. Nested uniform refinement
-    (every element halved in x, y and z) of a small pavement (the paper's asphalt and base on 1 m of its
-    soil) under a wheel load: a footprint's deflection converges (observed order > 1.2 for a 0.5 m
-    square, whose edges are resolved from the first mesh; shrinking changes for a single tyre), while a
-    point force's grows without bound (the 3-D point-load singularity)."""
+def test_contact_force_and_deflection_converge_with_the_mesh():
+    """Nested uniform refinement (every element halved in x, y and z: 1.5 k, 12 k, 94 k DOFs) of a small
+    pavement (the paper's asphalt and base on 1 m of its soil, 4 m x 3 m) under a wheel.
+
+    Static: the deflection under a footprint converges (observed order > 1.2 for a 0.5 m square, whose
+    edges are resolved from the first mesh; shrinking changes for a single tyre), while a point force's
+    grows without bound (the 3-D point-load singularity). Dynamic: a quarter car crossing the road at
+    72 km/h on its tyre footprint (0.7 MPa) — the contact-force history's change per refinement halves."""
     from hbr.pavement import MeshSpec
     from hbr.road_models import FeRoad
 
@@ -282,7 +308,12 @@ def test_footprint_deflection_converges_with_the_mesh():
         "tyre": {"length": 0.19 * one, "width": 0.22 * one, "count": one.astype(int), "spacing": 0 * one},
         "point": None,
     }
+    car = _quarter_car(0.7e6)
+    rough = hbr.roughness.iso8608("C", length=100.0, dx=0.05, seed=2)
+    rough = replace(rough, x=rough.x - 10.0)
+    sc = Scenario(road_model="full", entry="approach", lead_in=0.5, speed_kmh=72.0, dt=2e-3, passengers=())
     d = {name: [] for name in footprints}
+    forces = []
     for k in range(3):
         spec = MeshSpec(
             x_lines=_bisect(x0, k), y_lines=_bisect(y0, k), nz=(2**k, 2**k, 2**k, 3 * 2**k), snap_tracks=False
@@ -291,6 +322,9 @@ def test_footprint_deflection_converges_with_the_mesh():
         for name, fp in footprints.items():
             _, dk = road.static_preload(np.array([2.0]), np.array([1.5]), np.array([33.0e3]), fp)
             d[name].append(float(dk[0]))
+        res = simulate(sc, system=car, profile=rough, pavement=pav, mesh=spec)
+        assert res.road_deflection.max() > 1e-4  # the wheel did load the road
+        forces.append(res.contact_force[:, 0])
     steps = {name: np.diff(v) for name, v in d.items()}
     assert all(np.all(s > 0) for s in steps.values())  # stiff coarse meshes: deflection grows with refinement
     order = np.log2(steps["square"][0] / steps["square"][1])
@@ -299,6 +333,9 @@ def test_footprint_deflection_converges_with_the_mesh():
     assert d["square"][2] == pytest.approx(extrapolated, rel=0.03)
     assert steps["tyre"][1] < 0.75 * steps["tyre"][0], d
     assert steps["point"][1] > 1.5 * steps["point"][0], d
+    change = [np.abs(forces[k + 1] - forces[k]).max() for k in range(2)]
+    assert change[1] < 0.65 * change[0], change
+    assert change[1] < 3e-3 * forces[2].mean()  # within 0.3 % of the wheel load
 
 
 def test_a_long_pass_reports_progress_and_can_be_stopped():

@@ -189,3 +189,29 @@ def test_footprints_carry_the_static_load_at_the_contact_pressure(bus):
     # Zero pressure: point contacts, as in the paper.
     point = Bus.ik301(contact_pressure=0.0).system().footprints()
     assert np.all(point["length"] == 0) and np.all(point["width"] == 0)
+
+
+def test_any_vehicle_system_has_labelled_modes():
+    from hbr.vehicle import VehicleSystem
+
+    ms, mu, ks, kt = 400.0, 40.0, 2.0e4, 2.0e5
+    qc = VehicleSystem(
+        dof_names=("body", "wheel"),
+        M=np.diag([ms, mu]),
+        C=np.zeros((2, 2)),
+        K=np.array([[ks, -ks], [-ks, ks]]),
+        gravity=-GRAVITY * np.array([ms, mu]),
+        contact_names=("tyre",),
+        contact_dof=np.array([1]),
+        contact_k=np.array([kt]),
+        contact_c=np.array([0.0]),
+        contact_x=np.array([0.0]),
+        contact_y=np.array([0.0]),
+        contact_track=np.array([0]),
+    )
+    modes = qc.modes()
+    assert [m.label for m in modes] == ["body", "wheel"]
+    # the two-mass oscillator's frequencies, from its characteristic polynomial
+    w2 = np.roots([ms * mu, -(ms * (ks + kt) + mu * ks), ks * kt])
+    assert np.allclose(sorted(m.frequency_hz for m in modes), np.sqrt(np.sort(w2)) / (2 * np.pi), rtol=1e-10)
+    qc.check_dt(1e-3)

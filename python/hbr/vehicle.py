@@ -274,6 +274,9 @@ class BusGeometry:
         ) <= self.body_width / 2
 
 
+#: The bus's own DOFs, in the order of :meth:`Bus.system`: body bounce (m), pitch, roll (rad), wheels (m).
+BUS_DOFS = ("z_b", "pitch", "roll", "z_fl", "z_fr", "z_rl", "z_rr")
+
 #: The paper's load cases (§4.4): sprung mass in kg, from no-load to 50 % overload.
 LOAD_CASES: dict[str, float] = {
     "no-load": 11570.0,
@@ -370,6 +373,7 @@ class VehicleSystem:
         K, C = self.with_tyres()
         w2, phi = eigh(K, self.M)
         groups = self._dof_groups()
+        bus = tuple(self.dof_names[:7]) == BUS_DOFS
         modes = []
         for i in range(len(w2)):
             v = phi[:, i]
@@ -378,17 +382,21 @@ class VehicleSystem:
             energy = v * (self.M @ v)
             shares = {g: float(energy[idx].sum()) for g, idx in groups.items()}
             label = max(shares, key=shares.get)
-            if label == "body":
+            if bus and label == "body":
                 # bounce, pitch or roll: whichever body coordinate dominates its kinetic energy
                 body = {name: float(energy[j]) for j, name in enumerate(("bounce", "pitch", "roll"))}
                 label = max(body, key=body.get)
-            elif label in ("front axle", "rear axle"):
+            elif bus and label in ("front axle", "rear axle"):
                 j = 3 if label == "front axle" else 5
                 label += " hop" if v[j] * v[j + 1] > 0 else " tramp (roll)"
             modes.append(Mode(w / (2 * np.pi), zeta, label, v / np.max(np.abs(v))))
         return modes
 
     def _dof_groups(self) -> dict[str, list[int]]:
+        """Which DOFs make up each labelled part: the bus's body and axles (:meth:`Bus.system`'s first
+        seven DOFs) and passengers; any other vehicle is labelled by the DOF that dominates a mode."""
+        if tuple(self.dof_names[:7]) != BUS_DOFS:
+            return {name: [i] for i, name in enumerate(self.dof_names)}
         groups: dict[str, list[int]] = {"body": [0, 1, 2], "front axle": [3, 4], "rear axle": [5, 6]}
         for name, (_seat, _p, i1, i2) in self.passengers.items():
             groups[f"passenger {name} branch 1"] = [i1]
@@ -656,7 +664,7 @@ class Bus:
             ("rear-left", 5, g.x_rear, g.track_rear / 2, 0, g.tyres_rear_per_side),
             ("rear-right", 6, g.x_rear, -g.track_rear / 2, 1, g.tyres_rear_per_side),
         )
-        names = ["z_b", "pitch", "roll", "z_fl", "z_fr", "z_rl", "z_rr"]
+        names = list(BUS_DOFS)
         for p, _ in self.passengers:
             names += [f"{p.name}.z1", f"{p.name}.z2"]
         return VehicleSystem(
