@@ -45,9 +45,19 @@ def test_a_very_stiff_pavement_reproduces_the_rigid_road(profile):
         assert a[key] == pytest.approx(b[key], rel=2e-3), key
 
 
-def test_slow_vehicle_follows_the_static_influence_line():
+@pytest.mark.parametrize("element", ["hex8", "hex20"])
+def test_slow_vehicle_follows_the_static_influence_line(element):
     flat = Profile(x=np.arange(400) * 0.05, z=np.zeros((2, 400)), dx=0.05)
-    sc = Scenario(road_model="full", mesh="coarse", speed_kmh=3.6, lead_in=0.0, distance=4.0, dt=2e-3)
+    distance = 4.0 if element == "hex8" else 1.0  # hex20: about 4x the DOFs, fewer steps
+    sc = Scenario(
+        road_model="full",
+        mesh="coarse",
+        element=element,
+        speed_kmh=3.6,
+        lead_in=0.0,
+        distance=distance,
+        dt=2e-3,
+    )
     res = simulate(sc, profile=flat)
     road = fe_road(sc)
     system = sc.bus().system()

@@ -545,6 +545,12 @@ class RoadModel:
                 circles.append([w.x, w.y, w.radius, w.pressure])
         return self._core.pressure_load(np.reshape(rects, (-1, 5)), np.reshape(circles, (-1, 4)))
 
+    def surface_cells(self) -> np.ndarray:
+        """(nx·ny, 4 | 8) int: per top-surface cell (row-major, y then x) the free u_z DOFs of its face
+        nodes (-1 where fixed) — the bilinear (hex8) or serendipity (hex20) faces that wheel loads and the
+        coupled pass's tyre footprints act on."""
+        return self._core.surface_cells()
+
     def surface_interpolation(self, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
         """(dofs, weights): the free u_z DOFs of the surface face under (x, y) (-1 where fixed) and the
         shape-function weights there. Surface deflection = weights @ u[dofs]; a vertical point force F

@@ -29,17 +29,13 @@ class FeRoad:
     def core_data(self, u0: np.ndarray | None = None) -> dict[str, object]:
         """The ``road_data`` dict of the core's ``simulate_pass(road="linear")``."""
         m = self.model
-        if m.element != "hex8":
-            raise ValueError(
-                f"the coupled FE road supports element='hex8' (bilinear surface cells); got {m.element!r}"
-            )
         data: dict[str, object] = {"n": int(m.n_free)}
         for key, mat in (("K", m.stiffness()), ("M", m.mass()), ("C", m.damping())):
             mat = mat.tocsc()
             data[key] = (mat.indptr.astype(np.int64), mat.indices.astype(np.int64), mat.data.astype(float))
         data["surface_x"] = np.asarray(m.x_lines, float)
         data["surface_y"] = np.asarray(m.y_lines, float)
-        data["surface_dof"] = self.surface_dofs()
+        data["surface_cells"] = self.surface_cells()
         data["node_xyz"] = np.ascontiguousarray(m.nodes, float)
         data["dof_node"] = [int(v) for v in m.dof_node]
         data["record"] = list(self.record_dofs)
@@ -47,19 +43,10 @@ class FeRoad:
             data["u0"] = np.ascontiguousarray(u0, float)
         return data
 
-    def surface_dofs(self) -> np.ndarray:
-        """(ny, nx) vertical free DOF of each surface grid node (-1 where fixed)."""
-        m = self.model
-        xs, ys = np.asarray(m.x_lines), np.asarray(m.y_lines)
-        top = m.surface_nodes()
-        ix = np.searchsorted(xs, m.nodes[top, 0])
-        iy = np.searchsorted(ys, m.nodes[top, 1])
-        on_grid = (ix < xs.size) & (iy < ys.size)
-        on_grid &= np.isclose(xs[np.minimum(ix, xs.size - 1)], m.nodes[top, 0])
-        on_grid &= np.isclose(ys[np.minimum(iy, ys.size - 1)], m.nodes[top, 1])
-        out = np.full((ys.size, xs.size), -1, dtype=np.int64)
-        out[iy[on_grid], ix[on_grid]] = m.dof_map[top[on_grid], 2]
-        return out
+    def surface_cells(self) -> np.ndarray:
+        """(cells, 4 | 8) free vertical DOFs of each top-surface cell's face nodes (-1 where fixed): the
+        bilinear (hex8) or serendipity (hex20) faces the tyres load."""
+        return self.model.surface_cells()
 
     def static_preload(
         self,
@@ -98,7 +85,7 @@ class FeRoad:
         return _core.footprint_weights(
             [float(v) for v in m.x_lines],
             [float(v) for v in m.y_lines],
-            self.surface_dofs(),
+            self.surface_cells(),
             [float(v) for v in x],
             [float(v) for v in y],
             [float(v) for v in fp["length"]],
@@ -110,15 +97,17 @@ class FeRoad:
 
 def fe_road(scenario, pavement=None, mesh=None, progress: bool = False) -> FeRoad:
     """Build the scenario's FE road: ``pavement`` (default: the paper's, Table 2, with the scenario's
-    interlayer friction and lane) on the scenario's mesh preset (or ``mesh``, a MeshSpec), hex8
-    elements. Records the surface displacement at the scenario's ``pavement_points`` (default: the
-    lane's left wheel track at the quarter points of the road)."""
+    interlayer friction and lane) on the scenario's mesh preset (or ``mesh``, a MeshSpec), with the
+    scenario's ``element`` (hex8 | hex20). Records the surface displacement at the scenario's
+    ``pavement_points`` (default: the lane's left wheel track at the quarter points of the road)."""
     from hbr.pavement import Pavement
 
     pav = pavement
     if pav is None:
         pav = Pavement.wang2020(friction=scenario.friction, lane=scenario.lane)
-    model = pav.build(element="hex8", mesh=scenario.mesh if mesh is None else mesh, progress=progress)
+    model = pav.build(
+        element=scenario.element, mesh=scenario.mesh if mesh is None else mesh, progress=progress
+    )
     y_centre = float(np.mean(pav.wheel_tracks))
     names, dofs = [], []
     points = scenario.pavement_points

@@ -87,7 +87,8 @@ class Scenario:
     driven before the evaluation starts, so the start transient decays). Solver: Newmark ``beta``,
     ``gamma``, ``coupling`` ("monolithic" | "iterative", with ``eps`` and ``max_iter`` for the
     paper's iteration), ``contact_loss`` (tyres cannot pull). FE road ("full"): ``mesh`` preset,
-    interlayer ``friction`` (the paper's 0.1–0.9; None = full bond), ``lane`` (1..6), ``entry``
+    ``element`` ("hex8" | "hex20"), interlayer ``friction`` (the paper's 0.1–0.9; None = full bond),
+    ``lane`` (1..6), ``entry``
     ("preloaded" | "approach"), ``tyre_contact`` ("patch": each tyre presses on a footprint sized by the
     contact pressure, :attr:`hbr.vehicle.Bus.contact_pressure`; "point": point forces, as in the
     paper — their deflection does not converge as the mesh is refined), ``pavement_points`` ((x, y) m
@@ -112,6 +113,7 @@ class Scenario:
     gamma: float = 0.5
     coupling: str = "monolithic"
     mesh: str = "coarse"
+    element: str = "hex8"
     friction: float | None = 0.5
     lane: int = 3
     contact_loss: bool = False
@@ -180,6 +182,7 @@ class Scenario:
             if not all(isinstance(p, tuple | list) and len(p) == 2 for p in pts):
                 raise ValueError(f"pavement_points must be (x, y) pairs in m, got {pts!r}")
         _choice("mesh", self.mesh, MESHES)
+        _choice("element", self.element, ("hex8", "hex20"))
         names = [p.name for p in self.passengers]
         if len(set(names)) != len(names):
             raise ValueError(f"passenger names must be unique, got {names}")
@@ -233,6 +236,7 @@ class Scenario:
                 "dx": "profile_dx",
                 "profile": "profile_file",
                 "mesh": "mesh",
+                "element": "element",
                 "friction": "friction",
                 "lane": "lane",
                 "entry": "entry",

@@ -425,6 +425,7 @@ def simulate(
     if road is not None:
         info["fe_road"] = {
             "mesh": sc.mesh,
+            "element": sc.element,
             "n_dof": int(road.model.n_free),
             "nnz_l": int(core_info["nnz_l"]),
             "factor_s": float(core_info["factor_s"]),

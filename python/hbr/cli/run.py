@@ -18,6 +18,7 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, help="roughness seed")
     p.add_argument("--coupling", help="monolithic | iterative")
     p.add_argument("--mesh", help="FE road mesh preset: coarse | default | paper")
+    p.add_argument("--element", help="FE road element: hex8 (default) | hex20")
     p.add_argument("--load", help="bus load case (no-load, half-load, full-load, ...) or sprung mass in t")
     p.add_argument("--dt", type=float, help="time step in s")
     p.add_argument(
@@ -54,6 +55,7 @@ def run(args) -> int:
         seed=args.seed,
         coupling=args.coupling,
         mesh=args.mesh,
+        element=args.element,
         load=_load_arg(args.load),
         dt=args.dt,
         distance=args.distance,
@@ -66,7 +68,11 @@ def run(args) -> int:
     source = args.scenario or "the paper's case study (default)"
     print(
         f"hbr run: {source}; road model {sc.road_model!r}"
-        + (f" (mesh {sc.mesh!r}, tyre contact {sc.tyre_contact!r})" if sc.road_model != "rigid" else "")
+        + (
+            f" (mesh {sc.mesh!r}, {sc.element}, tyre contact {sc.tyre_contact!r})"
+            if sc.road_model != "rigid"
+            else ""
+        )
         + f", coupling {sc.coupling!r}, class {sc.road_class}, {sc.speed_kmh:g} km/h, load {sc.load}, "
         f"dt {sc.dt:g} s",
         file=sys.stderr,

@@ -9,9 +9,9 @@ use pyo3::types::{PyDict, PyList};
 use faer::sparse::SparseColMat;
 
 use crate::dynamics::{
-    simulate_pass, Contact, Coupling, Footprint, HistoryBuffer, LinearRoad, Newmark, PassOptions,
-    RigidRoad, Road, RoughnessProfile, SurfaceGrid, VehicleModel, VehicleOutput, VehicleRun,
-    VEHICLE_HISTORIES,
+    footprint_weights, simulate_pass, Contact, Coupling, Footprint, HistoryBuffer, LinearRoad,
+    Newmark, PassOptions, RigidRoad, Road, RoughnessProfile, Surface, VehicleModel, VehicleOutput,
+    VehicleRun, VEHICLE_HISTORIES,
 };
 use crate::sparse::{Ordering, SparseCholesky};
 
@@ -188,27 +188,37 @@ fn csc(d: &Bound<'_, PyDict>, key: &str, n: usize) -> PyResult<SparseColMat<usiz
         .map_err(|e| PyValueError::new_err(format!("road_data.{key}: {e:?}")))
 }
 
+/// The road surface from its grid lines and its cells ((nx−1)(ny−1), 4 | 8) of face-node DOFs (−1 =
+/// fixed), row-major over the cells (y, then x).
+fn surface_of(xs: Vec<f64>, ys: Vec<f64>, cells: PyReadonlyArray2<'_, i64>) -> PyResult<Surface> {
+    let c = cells.as_array();
+    let n_cells = xs.len().saturating_sub(1) * ys.len().saturating_sub(1);
+    if c.nrows() != n_cells || !(c.ncols() == 4 || c.ncols() == 8) {
+        return Err(PyValueError::new_err(format!(
+            "surface_cells must be ((len(surface_x) - 1) * (len(surface_y) - 1), 4 or 8) = ({n_cells}, 4|8), got {:?}",
+            c.shape()
+        )));
+    }
+    Ok(Surface {
+        xs,
+        ys,
+        npc: c.ncols(),
+        cells: c.iter().map(|&v| usize::try_from(v).ok()).collect(),
+    })
+}
+
 /// A flexible road from its dict: "n", "K", "M", "C" as (indptr, indices, data) CSC tuples (full
-/// symmetric), "surface_x", "surface_y", "surface_dof" ((ny, nx) int, -1 = fixed), optional
+/// symmetric), "surface_x", "surface_y", "surface_cells" (see [`surface_of`]), optional
 /// "node_xyz" (N, 3) and "dof_node" (n,) for the nested-dissection ordering, "record" (DOFs kept over
 /// time), "u0" (initial static displacement), "parallel" (bool).
 fn linear_road(d: &Bound<'_, PyDict>, nm: &Newmark) -> PyResult<LinearRoad> {
     let n: usize = item(d, "n", "road_data")?.extract()?;
     let (k, m, c) = (csc(d, "K", n)?, csc(d, "M", n)?, csc(d, "C", n)?);
-    let xs = vec1(d, "surface_x", "road_data")?;
-    let ys = vec1(d, "surface_y", "road_data")?;
-    let sd: PyReadonlyArray2<i64> = item(d, "surface_dof", "road_data")?.extract()?;
-    let sd = sd.as_array();
-    if sd.nrows() != ys.len() || sd.ncols() != xs.len() {
-        return Err(PyValueError::new_err(format!(
-            "road_data.surface_dof must be (len(surface_y), len(surface_x)) = ({}, {}), got {:?}",
-            ys.len(),
-            xs.len(),
-            sd.shape()
-        )));
-    }
-    let dof = sd.iter().map(|&v| usize::try_from(v).ok()).collect();
-    let surface = SurfaceGrid { xs, ys, dof };
+    let surface = surface_of(
+        vec1(d, "surface_x", "road_data")?,
+        vec1(d, "surface_y", "road_data")?,
+        item(d, "surface_cells", "road_data")?.extract()?,
+    )?;
     let ordering = match (d.get_item("node_xyz")?, d.get_item("dof_node")?) {
         (Some(xyz), Some(dn)) => {
             let xyz: PyReadonlyArray2<f64> = xyz.extract()?;
@@ -404,10 +414,10 @@ fn sample_profile_py<'py>(
     ))
 }
 
-/// footprint_weights(surface_x, surface_y, surface_dof, x, y, length, width, count, spacing)
+/// footprint_weights(surface_x, surface_y, surface_cells, x, y, length, width, count, spacing)
 ///
-/// The road-surface weights of footprints centred at (x[i], y[i]) (see SurfaceGrid::locate_footprint):
-/// a list of (dofs int64, weights) per footprint, the same weights the coupled pass uses.
+/// The road-surface weights of footprints centred at (x[i], y[i]) (see `footprint_weights` in
+/// linear_road.rs): a list of (dofs int64, weights) per footprint, the same weights the coupled pass uses.
 #[pyfunction]
 #[pyo3(name = "footprint_weights")]
 #[allow(clippy::too_many_arguments)]
@@ -415,7 +425,7 @@ fn footprint_weights_py<'py>(
     py: Python<'py>,
     surface_x: Vec<f64>,
     surface_y: Vec<f64>,
-    surface_dof: PyReadonlyArray2<'py, i64>,
+    surface_cells: PyReadonlyArray2<'py, i64>,
     x: Vec<f64>,
     y: Vec<f64>,
     length: Vec<f64>,
@@ -437,12 +447,7 @@ fn footprint_weights_py<'py>(
             )));
         }
     }
-    let sd = surface_dof.as_array();
-    let surface = SurfaceGrid {
-        dof: sd.iter().map(|&v| usize::try_from(v).ok()).collect(),
-        xs: surface_x,
-        ys: surface_y,
-    };
+    let surface = surface_of(surface_x, surface_y, surface_cells)?;
     surface.validate(usize::MAX).map_err(super::to_py)?;
     let out = PyList::empty(py);
     for i in 0..n {
@@ -454,8 +459,7 @@ fn footprint_weights_py<'py>(
         };
         fp.validate(&format!("footprint[{i}]"))
             .map_err(super::to_py)?;
-        let w = surface
-            .locate_footprint(x[i], y[i], &fp)
+        let w = footprint_weights(&surface, x[i], y[i], &fp)
             .map_err(|m| PyValueError::new_err(format!("footprint[{i}]: {m}")))?;
         let dofs: Vec<i64> = w.iter().map(|e| e.0 as i64).collect();
         let wts: Vec<f64> = w.iter().map(|e| e.1).collect();

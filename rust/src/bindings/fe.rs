@@ -271,6 +271,13 @@ impl PyFeModel {
             PyArray1::from_vec(py, el),
         ))
     }
+    /// surface_cells() -> (nx·ny cells, 4|8) int64: per top-surface cell (row-major, y then x) the free
+    /// u_z DOFs of its face nodes (-1 if fixed), in the face-node order of rust/src/fe/surface.rs.
+    fn surface_cells<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        let s = self.inner.surface();
+        let v: Vec<i64> = s.cells.iter().map(|d| d.map_or(-1, |d| d as i64)).collect();
+        mat2(py, v, s.npc)
+    }
     /// surface_weights(points (n, 2)) -> (dofs (n, 4|8), weights (n, 4|8)): free u_z DOFs (-1 if fixed)
     /// of the surface face under each (x, y) and the shape-function values there.
     #[allow(clippy::type_complexity)]

@@ -23,146 +23,49 @@ use crate::dynamics::road::{ContactPlace, Footprint, Road, RoadResponse};
 use crate::error::{HbrError, Result};
 use crate::sparse::{Factor, Ordering, SparseCholesky};
 
-/// The top surface of the road: node lines at `xs` (along, m, increasing) and `ys` (across, m,
-/// increasing); `dof[iy * nx + ix]` is the vertical (z) DOF of the surface node, or None when fixed.
-#[derive(Debug, Clone)]
-pub struct SurfaceGrid {
-    pub xs: Vec<f64>,
-    pub ys: Vec<f64>,
-    pub dof: Vec<Option<usize>>,
-}
+pub use crate::fe::surface::{Surface, Weights};
 
-/// Where a contact sits: up to four (DOF, weight) pairs; empty when off the road (rigid approach).
-pub type Weights = Vec<(usize, f64)>;
-
-fn cell(coords: &[f64], v: f64) -> Option<(usize, f64)> {
-    let n = coords.len();
-    if n < 2 || !(v >= coords[0] && v <= coords[n - 1]) {
-        return None;
+/// The surface weights of a tyre footprint centred at (x, y): the average of each face node's shape
+/// function over the footprint's rectangles (`Surface::add_rect_weights`, exact), or the shape functions
+/// at (x, y) for a point contact. They sum to the share of the footprint on the road: 1 on it, less while
+/// a tyre rolls on from (or off to) the rigid approach, none (empty) off it along x. An error when the
+/// footprint reaches beyond the road's width.
+pub fn footprint_weights(
+    surface: &Surface,
+    x: f64,
+    y: f64,
+    fp: &Footprint,
+) -> std::result::Result<Weights, String> {
+    let (x0, x1) = (surface.xs[0], surface.xs[surface.xs.len() - 1]);
+    let (y0, y1) = (surface.ys[0], surface.ys[surface.ys.len() - 1]);
+    let half = fp.length / 2.0;
+    if !(x + half >= x0 && x - half <= x1) {
+        return Ok(Vec::new());
     }
-    let i = coords.partition_point(|&c| c <= v).clamp(1, n - 1) - 1;
-    Some((i, (v - coords[i]) / (coords[i + 1] - coords[i])))
-}
-
-impl SurfaceGrid {
-    pub fn validate(&self, n_dof: usize) -> Result<()> {
-        for (name, c) in [("surface_x", &self.xs), ("surface_y", &self.ys)] {
-            if c.len() < 2 || c.windows(2).any(|w| !(w[1] > w[0])) {
-                return Err(HbrError::invalid(
-                    name,
-                    "needs at least 2 strictly increasing node coordinates",
-                ));
-            }
-        }
-        if self.dof.len() != self.xs.len() * self.ys.len() {
-            return Err(HbrError::shape(
-                "surface_dof",
-                format!("{} x {} entries", self.ys.len(), self.xs.len()),
-                self.dof.len().to_string(),
-            ));
-        }
-        if let Some(d) = self.dof.iter().flatten().find(|&&d| d >= n_dof) {
-            return Err(HbrError::invalid(
-                "surface_dof",
-                format!("DOF {d} is not below n_dof = {n_dof}"),
-            ));
-        }
-        Ok(())
+    let first = fp.offsets().next().unwrap_or(0.0);
+    let (lo, hi) = (y + first - fp.width / 2.0, y - first + fp.width / 2.0);
+    if !(lo >= y0 && hi <= y1) {
+        return Err(format!(
+            "y = {y:.3} m (footprint across [{lo:.3}, {hi:.3}] m) is outside the road's width [{y0:.3}, {y1:.3}] m"
+        ));
     }
-
-    /// Bilinear weights of the surface cell under (x, y). Ok(empty) before or after the road along x;
-    /// an error when the point is on the road's length but beyond its width.
-    pub fn locate(&self, x: f64, y: f64) -> std::result::Result<Weights, String> {
-        self.locate_footprint(x, y, &Footprint::POINT)
+    if fp.is_point() {
+        return Ok(surface.point_weights(x, y).unwrap_or_default());
     }
-
-    /// Weights of a footprint centred at (x, y): the average of each surface node's bilinear shape
-    /// function over the footprint (exact: the shape functions are products of 1-D hats, and so are
-    /// their integrals over rectangles). They sum to the share of the footprint that lies on the road:
-    /// 1 on it, less while a tyre rolls on from (or off to) the rigid approach, 0 off it. An error when
-    /// the footprint reaches beyond the road's width.
-    pub fn locate_footprint(
-        &self,
-        x: f64,
-        y: f64,
-        fp: &Footprint,
-    ) -> std::result::Result<Weights, String> {
-        let wx = hat_weights(&self.xs, x - fp.length / 2.0, x + fp.length / 2.0, 1.0);
-        if wx.is_empty() {
-            return Ok(Vec::new());
-        }
-        let (y0, y1) = (self.ys[0], self.ys[self.ys.len() - 1]);
-        let mut wy: Vec<(usize, f64)> = Vec::with_capacity(4 * fp.count);
-        for off in fp.offsets() {
-            let (lo, hi) = (y + off - fp.width / 2.0, y + off + fp.width / 2.0);
-            if !(lo >= y0 && hi <= y1) {
-                return Err(format!(
-                    "y = {y:.3} m (footprint across [{:.3}, {:.3}] m) is outside the road's width [{y0:.3}, {y1:.3}] m",
-                    y + fp.offsets().next().unwrap_or(0.0) - fp.width / 2.0,
-                    y - fp.offsets().next().unwrap_or(0.0) + fp.width / 2.0,
-                ));
-            }
-            for (i, w) in hat_weights(&self.ys, lo, hi, 1.0 / fp.count as f64) {
-                match wy.iter_mut().find(|e| e.0 == i) {
-                    Some(e) => e.1 += w,
-                    None => wy.push((i, w)),
-                }
-            }
-        }
-        let nx = self.xs.len();
-        let mut w = Vec::with_capacity(wx.len() * wy.len());
-        for &(iy, wyv) in &wy {
-            for &(ix, wxv) in &wx {
-                let wt = wxv * wyv;
-                if wt != 0.0 {
-                    if let Some(d) = self.dof[iy * nx + ix] {
-                        w.push((d, wt));
-                    }
-                }
-            }
-        }
-        Ok(w)
+    let mut w = Vec::with_capacity(surface.npc * 4);
+    let scale = 1.0 / (fp.count as f64 * fp.length * fp.width);
+    for off in fp.offsets() {
+        let yc = y + off;
+        surface.add_rect_weights(
+            x - half,
+            x + half,
+            yc - fp.width / 2.0,
+            yc + fp.width / 2.0,
+            scale,
+            &mut w,
+        );
     }
-}
-
-/// (node, weight): `scale` × the average over [lo, hi] of each node's 1-D hat function on the grid
-/// `coords` (the part of the interval off the grid contributes nothing); a zero-length interval gives
-/// the linear interpolation weights at that point. Empty when the interval misses the grid.
-fn hat_weights(coords: &[f64], lo: f64, hi: f64, scale: f64) -> Vec<(usize, f64)> {
-    let n = coords.len();
-    let len = hi - lo;
-    if !(len > 0.0) {
-        return match cell(coords, lo) {
-            Some((i, f)) => [(i, scale * (1.0 - f)), (i + 1, scale * f)]
-                .into_iter()
-                .filter(|e| e.1 != 0.0)
-                .collect(),
-            None => Vec::new(),
-        };
-    }
-    let (a, b) = (lo.max(coords[0]), hi.min(coords[n - 1]));
-    let mut out: Vec<(usize, f64)> = Vec::new();
-    if !(b > a) {
-        return out;
-    }
-    let mut add = |i: usize, w: f64| match out.last_mut() {
-        Some(e) if e.0 == i => e.1 += w,
-        _ => out.push((i, w)),
-    };
-    let mut i = coords.partition_point(|&c| c <= a).clamp(1, n - 1) - 1;
-    while i < n - 1 && coords[i] < b {
-        let (l, h) = (a.max(coords[i]), b.min(coords[i + 1]));
-        if h > l {
-            let hc = coords[i + 1] - coords[i];
-            // ∫ of the rising hat (node i + 1) over [l, h]; the falling one (node i) takes the rest.
-            let right = ((h - coords[i]).powi(2) - (l - coords[i]).powi(2)) / (2.0 * hc);
-            let left = (h - l) - right;
-            add(i, scale * left / len);
-            add(i + 1, scale * right / len);
-        }
-        i += 1;
-    }
-    out
+    Ok(w)
 }
 
 /// y = M·xm + C·xc. M and C are symmetric and stored whole, so row i of the product is column i of the
@@ -209,7 +112,7 @@ pub struct LinearRoad {
     m: SparseColMat<usize, f64>,
     c: SparseColMat<usize, f64>,
     factor: Factor,
-    surface: SurfaceGrid,
+    surface: Surface,
     consts: [f64; 8],
     dt: f64,
     u: Vec<f64>,
@@ -240,7 +143,7 @@ impl LinearRoad {
         m: SparseColMat<usize, f64>,
         c: SparseColMat<usize, f64>,
         k: SparseColMat<usize, f64>,
-        surface: SurfaceGrid,
+        surface: Surface,
         nm: &Newmark,
         ordering: &Ordering,
         solver: SparseCholesky,
@@ -416,17 +319,16 @@ impl Road for LinearRoad {
 
     fn deflection(&self, places: &[ContactPlace], out: &mut [f64]) -> Result<()> {
         for (o, p) in out.iter_mut().zip(places) {
-            let w = self
-                .surface
-                .locate_footprint(p.x, p.y, &p.footprint)
-                .map_err(|msg| HbrError::Simulation {
+            let w = footprint_weights(&self.surface, p.x, p.y, &p.footprint).map_err(|msg| {
+                HbrError::Simulation {
                     step: 0,
                     time: 0.0,
                     message: format!(
                         "vehicle {}, contact {} is off the road model: {msg}",
                         p.vehicle, p.contact
                     ),
-                })?;
+                }
+            })?;
             *o = -w.iter().map(|&(dof, wt)| wt * self.u[dof]).sum::<f64>();
         }
         Ok(())
@@ -456,17 +358,16 @@ impl Road for LinearRoad {
 
         self.weights.clear();
         for p in places {
-            let w = self
-                .surface
-                .locate_footprint(p.x, p.y, &p.footprint)
-                .map_err(|msg| HbrError::Simulation {
+            let w = footprint_weights(&self.surface, p.x, p.y, &p.footprint).map_err(|msg| {
+                HbrError::Simulation {
                     step,
                     time: t,
                     message: format!(
                         "vehicle {}, contact {} left the road model: {msg}",
                         p.vehicle, p.contact
                     ),
-                })?;
+                }
+            })?;
             self.weights.push(w);
         }
         // Keep every column this step needs, and those of the cells just crossed, in the cache.
@@ -590,11 +491,12 @@ mod tests {
     fn coupled_step_equals_the_extended_monolithic_system() {
         let (mr, kr, cr, kt, ct) = (300.0, 5.0e5, 2.0e3, 2.0e5, 300.0);
         let nm = Newmark::average_acceleration(1e-3).unwrap();
-        let surface = SurfaceGrid {
-            xs: vec![-1.0, 0.0, 50.0, 200.0],
-            ys: vec![-2.0, 2.0],
-            dof: vec![Some(0); 8],
-        };
+        let surface = Surface::from_node_grid(
+            vec![-1.0, 0.0, 50.0, 200.0],
+            vec![-2.0, 2.0],
+            &vec![Some(0); 8],
+        )
+        .unwrap();
         let mut road = LinearRoad::new(
             diag(1, &[mr]),
             diag(1, &[cr]),
@@ -714,11 +616,12 @@ mod tests {
                 diag(1, &[mr]),
                 diag(1, &[cr]),
                 diag(1, &[kr]),
-                SurfaceGrid {
-                    xs: vec![-1.0, 0.0, 50.0, 200.0],
-                    ys: vec![-2.0, 2.0],
-                    dof: vec![Some(0); 8],
-                },
+                Surface::from_node_grid(
+                    vec![-1.0, 0.0, 50.0, 200.0],
+                    vec![-2.0, 2.0],
+                    &vec![Some(0); 8],
+                )
+                .unwrap(),
                 &nm,
                 &Ordering::Natural,
                 SparseCholesky::sequential(),
@@ -763,11 +666,12 @@ mod tests {
         let xs = vec![0.0, 0.3, 0.45, 1.0, 1.2, 2.0, 3.1];
         let ys = vec![-1.0, -0.6, -0.1, 0.35, 0.5, 1.0];
         let (nx, ny) = (xs.len(), ys.len());
-        let s = SurfaceGrid {
-            xs: xs.clone(),
-            ys: ys.clone(),
-            dof: (0..nx * ny).map(Some).collect(),
-        };
+        let s = Surface::from_node_grid(
+            xs.clone(),
+            ys.clone(),
+            &(0..nx * ny).map(Some).collect::<Vec<_>>(),
+        )
+        .unwrap();
         let fx = |x: f64| 0.7 + 1.3 * x;
         let fy = |y: f64| -0.2 + 2.1 * y;
         let u: Vec<f64> = (0..ny)
@@ -799,7 +703,7 @@ mod tests {
             ),
         ];
         for (x, y, fp) in cases {
-            let w = s.locate_footprint(x, y, &fp).unwrap();
+            let w = footprint_weights(&s, x, y, &fp).unwrap();
             let total: f64 = w.iter().map(|e| e.1).sum();
             assert!((total - 1.0).abs() < 1e-14, "weights sum to {total}");
             let got: f64 = w.iter().map(|&(d, wt)| wt * u[d]).sum();
@@ -813,17 +717,17 @@ mod tests {
             count: 1,
             spacing: 0.0,
         };
-        let w = s.locate_footprint(0.05, 0.0, &fp).unwrap();
+        let w = footprint_weights(&s, 0.05, 0.0, &fp).unwrap();
         let total: f64 = w.iter().map(|e| e.1).sum();
         assert!((total - 0.25 / 0.4).abs() < 1e-14);
-        assert!(s.locate_footprint(-0.2, 0.0, &fp).unwrap().is_empty());
+        assert!(footprint_weights(&s, -0.2, 0.0, &fp).unwrap().is_empty());
         // Dual tyres reaching past the edge are refused, naming the footprint's extent.
         let dual = Footprint {
             count: 2,
             spacing: 0.35,
             ..fp
         };
-        let err = s.locate_footprint(1.0, 0.8, &dual).unwrap_err();
+        let err = footprint_weights(&s, 1.0, 0.8, &dual).unwrap_err();
         assert!(err.contains("outside the road's width"), "{err}");
         assert!(Footprint {
             spacing: 0.1,
@@ -836,22 +740,26 @@ mod tests {
 
     #[test]
     fn locate_weights_and_errors() {
-        let s = SurfaceGrid {
-            xs: vec![0.0, 1.0, 2.0],
-            ys: vec![0.0, 1.0],
-            dof: vec![Some(0), Some(1), None, Some(3), Some(4), Some(5)],
-        };
-        let w = s.locate(0.25, 0.5).unwrap();
+        let s = Surface::from_node_grid(
+            vec![0.0, 1.0, 2.0],
+            vec![0.0, 1.0],
+            &vec![Some(0), Some(1), None, Some(3), Some(4), Some(5)],
+        )
+        .unwrap();
+        let w = footprint_weights(&s, 0.25, 0.5, &Footprint::POINT).unwrap();
         let total: f64 = w.iter().map(|x| x.1).sum();
         assert!((total - 1.0).abs() < 1e-15 && w.len() == 4);
-        assert!(s.locate(-0.1, 0.5).unwrap().is_empty());
-        assert!(s.locate(2.5, 0.5).unwrap().is_empty());
-        assert!(s
-            .locate(1.0, 1.5)
+        assert!(footprint_weights(&s, -0.1, 0.5, &Footprint::POINT)
+            .unwrap()
+            .is_empty());
+        assert!(footprint_weights(&s, 2.5, 0.5, &Footprint::POINT)
+            .unwrap()
+            .is_empty());
+        assert!(footprint_weights(&s, 1.0, 1.5, &Footprint::POINT)
             .unwrap_err()
             .contains("outside the road's width"));
         // A fixed node carries no weight.
-        let w = s.locate(1.5, 0.0).unwrap();
+        let w = footprint_weights(&s, 1.5, 0.0, &Footprint::POINT).unwrap();
         assert_eq!(w, vec![(1, 0.5)]);
     }
 }

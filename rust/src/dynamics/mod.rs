@@ -17,7 +17,7 @@ pub mod road;
 pub mod vehicle;
 
 pub use history::HistoryBuffer;
-pub use linear_road::{LinearRoad, SurfaceGrid};
+pub use linear_road::{footprint_weights, LinearRoad, Surface};
 pub use newmark::Newmark;
 pub use pass::{
     simulate_pass, Coupling, PassOptions, PassOutput, VehicleOutput, VEHICLE_HISTORIES,

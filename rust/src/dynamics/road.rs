@@ -49,6 +49,15 @@ impl Footprint {
                 ),
             ));
         }
+        if (self.length > 0.0) != (self.width > 0.0) {
+            return Err(HbrError::invalid(
+                name,
+                format!(
+                    "a footprint has both length and width > 0, or both 0 (a point), got length = {}, width = {}",
+                    self.length, self.width
+                ),
+            ));
+        }
         if self.count > 1 && self.spacing < self.width {
             return Err(HbrError::invalid(
                 name,
@@ -59,6 +68,10 @@ impl Footprint {
             ));
         }
         Ok(())
+    }
+
+    pub fn is_point(&self) -> bool {
+        self.length == 0.0 && self.width == 0.0
     }
 
     /// Lateral offsets (m) of the patch centres from the contact point.

@@ -7,7 +7,9 @@ pub mod assembly;
 pub mod element;
 pub mod mesh;
 pub mod model;
+pub mod surface;
 
 pub use element::{rayleigh_coefficients, ElementKind, Material};
 pub use mesh::Mesh;
 pub use model::{FeModel, ModelSpec, Patch, PointResponse, Which};
+pub use surface::Surface;

@@ -14,6 +14,7 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use super::assembly::{scatter, scatter_coloured, Pattern, Units, NONE};
 use super::element::{self, ElementKind, Material, Reference, HEX20_NAT};
 use super::mesh::Mesh;
+use super::surface::{face_shape, locate, Surface, FACE_NODES_HEX20, FACE_NODES_HEX8};
 use crate::error::{HbrError, Result};
 
 /// What to assemble.
@@ -507,6 +508,7 @@ impl FeModel {
         let m = &self.mesh;
         let (nx, ny, nz) = (m.nx(), m.ny(), m.nz());
         let g = element::gauss_1d(3);
+        let surface = self.surface();
         for patch in patches {
             let (bx0, bx1, by0, by1, q) = match *patch {
                 Patch::Rect { x, y, hx, hy, q } => (x - hx, x + hx, y - hy, y + hy, q),
@@ -518,6 +520,21 @@ impl FeModel {
                     format!("degenerate patch {patch:?}"),
                 ));
             }
+            if let Patch::Rect { .. } = patch {
+                // q·∫N dA over the rectangle: the surface's own (exact) weights.
+                let mut w = Vec::new();
+                surface.add_rect_weights(bx0, bx1, by0, by1, 1.0, &mut w);
+                for (d, wt) in w {
+                    f[d] -= q * wt;
+                }
+                continue;
+            }
+            let Patch::Circle {
+                x: xc, y: yc, r, ..
+            } = *patch
+            else {
+                continue;
+            };
             for j in 0..ny {
                 for i in 0..nx {
                     let (ex0, ex1, ey0, ey1) = (m.xs[i], m.xs[i + 1], m.ys[j], m.ys[j + 1]);
@@ -528,50 +545,32 @@ impl FeModel {
                     }
                     let e = m.element_index(i, j, nz - 1);
                     let conn = m.element_nodes(e);
-                    // quadrature points (x, y, weight·area) of the patch ∩ element
-                    let mut pts: Vec<(f64, f64, f64)> = Vec::new();
-                    match *patch {
-                        Patch::Rect { .. } => {
+                    // Sub-cells with a point-in-circle test (the boundary error shrinks with cells).
+                    let sub = 24;
+                    let (dx, dy) = ((cx1 - cx0) / sub as f64, (cy1 - cy0) / sub as f64);
+                    for a in 0..sub {
+                        for b in 0..sub {
                             for &(s, ws) in &g {
                                 for &(t, wt) in &g {
-                                    let x = 0.5 * (cx0 + cx1) + 0.5 * (cx1 - cx0) * s;
-                                    let y = 0.5 * (cy0 + cy1) + 0.5 * (cy1 - cy0) * t;
-                                    pts.push((x, y, ws * wt * 0.25 * (cx1 - cx0) * (cy1 - cy0)));
-                                }
-                            }
-                        }
-                        Patch::Circle {
-                            x: xc, y: yc, r, ..
-                        } => {
-                            // sub-cells with a point-in-circle test (boundary error shrinks with cells)
-                            let sub = 24;
-                            let (dx, dy) = ((cx1 - cx0) / sub as f64, (cy1 - cy0) / sub as f64);
-                            for a in 0..sub {
-                                for b in 0..sub {
-                                    for &(s, ws) in &g {
-                                        for &(t, wt) in &g {
-                                            let x = cx0 + dx * (a as f64 + 0.5 + 0.5 * s);
-                                            let y = cy0 + dy * (b as f64 + 0.5 + 0.5 * t);
-                                            if (x - xc).powi(2) + (y - yc).powi(2) <= r * r {
-                                                pts.push((x, y, ws * wt * 0.25 * dx * dy));
-                                            }
+                                    let x = cx0 + dx * (a as f64 + 0.5 + 0.5 * s);
+                                    let y = cy0 + dy * (b as f64 + 0.5 + 0.5 * t);
+                                    if (x - xc).powi(2) + (y - yc).powi(2) > r * r {
+                                        continue;
+                                    }
+                                    let w = ws * wt * 0.25 * dx * dy;
+                                    let p = [
+                                        2.0 * (x - ex0) / (ex1 - ex0) - 1.0,
+                                        2.0 * (y - ey0) / (ey1 - ey0) - 1.0,
+                                        1.0,
+                                    ];
+                                    let (n, _) = element::shape::<N>(p);
+                                    for a in 0..N {
+                                        let d = self.dof[conn[a]][2];
+                                        if d != NONE {
+                                            f[d] -= q * w * n[a];
                                         }
                                     }
                                 }
-                            }
-                        }
-                    }
-                    for (x, y, w) in pts {
-                        let p = [
-                            2.0 * (x - ex0) / (ex1 - ex0) - 1.0,
-                            2.0 * (y - ey0) / (ey1 - ey0) - 1.0,
-                            1.0,
-                        ];
-                        let (n, _) = element::shape::<N>(p);
-                        for a in 0..N {
-                            let d = self.dof[conn[a]][2];
-                            if d != NONE {
-                                f[d] -= q * w * n[a];
                             }
                         }
                     }
@@ -581,24 +580,55 @@ impl FeModel {
         Ok(f)
     }
 
+    /// The top surface as loads see it: per surface cell the free u_z DOFs of the top face of the
+    /// element below (4 for hex8, 8 for hex20, in [`surface`](super::surface) face-node order).
+    pub fn surface(&self) -> Surface {
+        let m = &self.mesh;
+        let (nx, ny, nz) = (m.nx(), m.ny(), m.nz());
+        let face: &[usize] = match m.kind {
+            ElementKind::Hex8 => &FACE_NODES_HEX8,
+            ElementKind::Hex20 => &FACE_NODES_HEX20,
+        };
+        let mut cells = Vec::with_capacity(nx * ny * face.len());
+        for j in 0..ny {
+            for i in 0..nx {
+                let conn = m.element_nodes(m.element_index(i, j, nz - 1));
+                cells.extend(face.iter().map(|&a| {
+                    let d = self.dof[conn[a]][2];
+                    (d != NONE).then_some(d)
+                }));
+            }
+        }
+        Surface {
+            xs: m.xs.clone(),
+            ys: m.ys.clone(),
+            npc: face.len(),
+            cells,
+        }
+    }
+
     /// Shape-function interpolation of the vertical surface displacement at (x, y): the free u_z DOFs
     /// of the top face of the surface element there and their weights (a constrained DOF is NONE).
     /// The same weights turn a vertical point force into consistent nodal forces.
     pub fn surface_weights(&self, x: f64, y: f64) -> Result<Vec<(usize, f64)>> {
-        let top = self.mesh.zs[self.mesh.nz()];
-        let (e, nat) = self.locate([x, y, top], None)?;
-        let conn = self.mesh.element_nodes(e);
-        let n: Vec<f64> = match self.mesh.kind {
-            ElementKind::Hex8 => element::shape::<8>(nat).0.to_vec(),
-            ElementKind::Hex20 => element::shape::<20>(nat).0.to_vec(),
+        let outside =
+            || HbrError::invalid("point", format!("({x}, {y}) is outside the road surface"));
+        let (i, j, xi, eta) = locate(&self.mesh.xs, &self.mesh.ys, x, y).ok_or_else(outside)?;
+        let conn = self
+            .mesh
+            .element_nodes(self.mesh.element_index(i, j, self.mesh.nz() - 1));
+        let face: &[usize] = match self.mesh.kind {
+            ElementKind::Hex8 => &FACE_NODES_HEX8,
+            ElementKind::Hex20 => &FACE_NODES_HEX20,
         };
-        Ok((0..conn.len())
-            .filter(|&a| HEX20_NAT[a][2] == 1.0)
-            .map(|a| (self.dof[conn[a]][2], n[a]))
+        let n = face_shape(face.len(), xi, eta);
+        Ok(face
+            .iter()
+            .zip(n)
+            .map(|(&a, v)| (self.dof[conn[a]][2], v))
             .collect())
     }
 
-    /// Consistent nodal loads (N) of self-weight, gravity `g` (m/s²) acting in −z.
     pub fn gravity_load(&self, g: f64) -> Vec<f64> {
         match self.mesh.kind {
             ElementKind::Hex8 => self.gravity_kind::<8>(g),

@@ -1,0 +1,283 @@
+//! The top surface of a structured road mesh, as loads see it: a grid of cells (x lines `xs`, y lines
+//! `ys`), each the top face of a hex8 (4-node bilinear) or hex20 (8-node serendipity) element, with the
+//! vertical DOF of each face node. Loads on the surface become consistent nodal forces through the
+//! face's shape functions: a point force F at (x, y) gives F·Nᵢ(x, y); a uniform pressure q over a
+//! rectangle gives q·∫Nᵢ dA. The same weights interpolate the surface's vertical displacement, so load
+//! and response are work-conjugate. Static wheel loads (`FeModel::pressure_load`) and the moving tyre
+//! footprints of the coupled pass (`dynamics::linear_road`) both use this one implementation.
+
+use super::element::{gauss_1d, shape};
+use crate::error::{HbrError, Result};
+
+/// (DOF, weight) pairs.
+pub type Weights = Vec<(usize, f64)>;
+
+/// Face node order within a cell: the top face of the element, corners (−,−), (+,−), (+,+), (−,+) in
+/// the cell's natural (ξ along x, η along y) coordinates, then for serendipity faces the mid-edge
+/// nodes (0,−), (+,0), (0,+), (−,0) — the top-face nodes 4–7 and 12–15 of the hex20 numbering.
+pub const FACE_NODES_HEX8: [usize; 4] = [4, 5, 6, 7];
+pub const FACE_NODES_HEX20: [usize; 8] = [4, 5, 6, 7, 12, 13, 14, 15];
+
+#[derive(Debug, Clone)]
+pub struct Surface {
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    /// Nodes per face: 4 (bilinear) or 8 (serendipity).
+    pub npc: usize,
+    /// Per cell (iy·(nx−1) + ix), `npc` DOFs in face-node order; None where fixed.
+    pub cells: Vec<Option<usize>>,
+}
+
+fn cell(coords: &[f64], v: f64) -> Option<(usize, f64)> {
+    let n = coords.len();
+    if n < 2 || !(v >= coords[0] && v <= coords[n - 1]) {
+        return None;
+    }
+    let i = coords.partition_point(|&c| c <= v).clamp(1, n - 1) - 1;
+    Some((i, (v - coords[i]) / (coords[i + 1] - coords[i])))
+}
+
+/// The `npc` (4 or 8) face shape functions at natural (ξ, η), in face-node order (the hex8/hex20
+/// element's own functions on its top face, ζ = 1).
+pub fn face_shape(npc: usize, xi: f64, eta: f64) -> [f64; 8] {
+    let p = [xi, eta, 1.0];
+    let mut out = [0.0; 8];
+    if npc == 4 {
+        let (n, _) = shape::<8>(p);
+        for (o, &a) in out.iter_mut().zip(&FACE_NODES_HEX8) {
+            *o = n[a];
+        }
+    } else {
+        let (n, _) = shape::<20>(p);
+        for (o, &a) in out.iter_mut().zip(&FACE_NODES_HEX20) {
+            *o = n[a];
+        }
+    }
+    out
+}
+
+/// The cell (ix, iy) of the grid `xs` × `ys` under (x, y) and the natural coordinates (ξ, η) ∈ [−1, 1]²
+/// there; None off the grid.
+pub fn locate(xs: &[f64], ys: &[f64], x: f64, y: f64) -> Option<(usize, usize, f64, f64)> {
+    let (ix, fx) = cell(xs, x)?;
+    let (iy, fy) = cell(ys, y)?;
+    Some((ix, iy, 2.0 * fx - 1.0, 2.0 * fy - 1.0))
+}
+
+fn add(w: &mut Weights, dof: usize, v: f64) {
+    match w.iter_mut().find(|e| e.0 == dof) {
+        Some(e) => e.1 += v,
+        None => w.push((dof, v)),
+    }
+}
+
+impl Surface {
+    /// A bilinear surface from its node grid: `dof[iy·nx + ix]` is the vertical DOF of node (xs[ix],
+    /// ys[iy]) or None where fixed.
+    pub fn from_node_grid(xs: Vec<f64>, ys: Vec<f64>, dof: &[Option<usize>]) -> Result<Self> {
+        let (nx, ny) = (xs.len(), ys.len());
+        if dof.len() != nx * ny {
+            return Err(HbrError::shape(
+                "surface_dof",
+                format!("{ny} x {nx} entries"),
+                dof.len().to_string(),
+            ));
+        }
+        let mut cells = Vec::with_capacity(nx.saturating_sub(1) * ny.saturating_sub(1) * 4);
+        for iy in 0..ny.saturating_sub(1) {
+            for ix in 0..nx.saturating_sub(1) {
+                let at = |dx: usize, dy: usize| dof[(iy + dy) * nx + ix + dx];
+                cells.extend([at(0, 0), at(1, 0), at(1, 1), at(0, 1)]);
+            }
+        }
+        Ok(Surface {
+            xs,
+            ys,
+            npc: 4,
+            cells,
+        })
+    }
+
+    pub fn validate(&self, n_dof: usize) -> Result<()> {
+        for (name, c) in [("surface_x", &self.xs), ("surface_y", &self.ys)] {
+            if c.len() < 2 || c.windows(2).any(|w| !(w[1] > w[0])) {
+                return Err(HbrError::invalid(
+                    name,
+                    "needs at least 2 strictly increasing node coordinates",
+                ));
+            }
+        }
+        if self.npc != 4 && self.npc != 8 {
+            return Err(HbrError::invalid(
+                "surface",
+                format!("faces have 4 (hex8) or 8 (hex20) nodes, got {}", self.npc),
+            ));
+        }
+        let n_cells = (self.xs.len() - 1) * (self.ys.len() - 1);
+        if self.cells.len() != n_cells * self.npc {
+            return Err(HbrError::shape(
+                "surface cells",
+                format!("{n_cells} cells x {} nodes", self.npc),
+                self.cells.len().to_string(),
+            ));
+        }
+        if let Some(d) = self.cells.iter().flatten().find(|&&d| d >= n_dof) {
+            return Err(HbrError::invalid(
+                "surface",
+                format!("DOF {d} is not below n_dof = {n_dof}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The face shape functions of cell (ix, iy) at natural (ξ, η), added to `w` × `scale`.
+    fn add_shape(&self, ix: usize, iy: usize, xi: f64, eta: f64, scale: f64, w: &mut Weights) {
+        let c = (iy * (self.xs.len() - 1) + ix) * self.npc;
+        let n = face_shape(self.npc, xi, eta);
+        for (d, &v) in self.cells[c..c + self.npc].iter().zip(&n) {
+            if let Some(d) = *d {
+                if v != 0.0 {
+                    add(w, d, scale * v);
+                }
+            }
+        }
+    }
+
+    pub fn locate(&self, x: f64, y: f64) -> Option<(usize, usize, f64, f64)> {
+        locate(&self.xs, &self.ys, x, y)
+    }
+
+    /// Shape-function weights at the point (x, y); None when it is off the surface.
+    pub fn point_weights(&self, x: f64, y: f64) -> Option<Weights> {
+        let (ix, iy, xi, eta) = self.locate(x, y)?;
+        let mut w = Vec::with_capacity(self.npc);
+        self.add_shape(ix, iy, xi, eta, 1.0, &mut w);
+        Some(w)
+    }
+
+    /// ∫ Nᵢ dA over the part of the rectangle [x0, x1] × [y0, y1] that lies on the surface, times
+    /// `scale`, added to `w` (3 × 3 Gauss points per cell piece: exact for both face kinds, whose shape
+    /// functions are at most quadratic in each direction).
+    pub fn add_rect_weights(
+        &self,
+        x0: f64,
+        x1: f64,
+        y0: f64,
+        y1: f64,
+        scale: f64,
+        w: &mut Weights,
+    ) {
+        let g = gauss_1d(3);
+        let range = |c: &[f64], a: f64, b: f64| {
+            let lo = c.partition_point(|&v| v <= a).saturating_sub(1);
+            let hi = c.partition_point(|&v| v < b).min(c.len() - 1);
+            lo..hi
+        };
+        for iy in range(&self.ys, y0, y1) {
+            let (cy0, cy1) = (y0.max(self.ys[iy]), y1.min(self.ys[iy + 1]));
+            if !(cy1 > cy0) {
+                continue;
+            }
+            for ix in range(&self.xs, x0, x1) {
+                let (cx0, cx1) = (x0.max(self.xs[ix]), x1.min(self.xs[ix + 1]));
+                if !(cx1 > cx0) {
+                    continue;
+                }
+                let (hx, hy) = (self.xs[ix + 1] - self.xs[ix], self.ys[iy + 1] - self.ys[iy]);
+                let area = 0.25 * (cx1 - cx0) * (cy1 - cy0);
+                for &(s, ws) in &g {
+                    let x = 0.5 * (cx0 + cx1) + 0.5 * (cx1 - cx0) * s;
+                    let xi = 2.0 * (x - self.xs[ix]) / hx - 1.0;
+                    for &(t, wt) in &g {
+                        let y = 0.5 * (cy0 + cy1) + 0.5 * (cy1 - cy0) * t;
+                        let eta = 2.0 * (y - self.ys[iy]) / hy - 1.0;
+                        self.add_shape(ix, iy, xi, eta, scale * ws * wt * area, w);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A serendipity surface interpolates quadratics in x times quadratics in y... only up to the
+    /// serendipity space; it reproduces x²·y and x·y² and all of degree ≤ 2 exactly. The rectangle
+    /// integral of the interpolant of such a field must equal the field's analytic integral.
+    #[test]
+    fn rect_weights_integrate_the_face_interpolant_exactly() {
+        let xs = vec![0.0, 0.4, 1.1, 1.5];
+        let ys = vec![-0.5, 0.2, 0.9];
+        let (nx, ny) = (xs.len() - 1, ys.len() - 1);
+        // Number the face nodes of each cell by their coordinates, so shared nodes share a DOF.
+        let mut coords: Vec<(f64, f64)> = Vec::new();
+        let mut cells = Vec::new();
+        let id = |x: f64, y: f64, coords: &mut Vec<(f64, f64)>| -> usize {
+            match coords
+                .iter()
+                .position(|c| (c.0 - x).abs() < 1e-12 && (c.1 - y).abs() < 1e-12)
+            {
+                Some(i) => i,
+                None => {
+                    coords.push((x, y));
+                    coords.len() - 1
+                }
+            }
+        };
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let (x0, x1, y0, y1) = (xs[ix], xs[ix + 1], ys[iy], ys[iy + 1]);
+                let (xm, ym) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+                for (x, y) in [
+                    (x0, y0),
+                    (x1, y0),
+                    (x1, y1),
+                    (x0, y1),
+                    (xm, y0),
+                    (x1, ym),
+                    (xm, y1),
+                    (x0, ym),
+                ] {
+                    cells.push(Some(id(x, y, &mut coords)));
+                }
+            }
+        }
+        let s = Surface {
+            xs,
+            ys,
+            npc: 8,
+            cells,
+        };
+        s.validate(coords.len()).unwrap();
+        let f =
+            |x: f64, y: f64| 0.3 + 1.1 * x - 0.7 * y + 0.9 * x * y + 0.4 * x * x + 0.8 * x * x * y;
+        // ∫∫ f over [a, b] × [c, d], term by term.
+        let exact = |a: f64, b: f64, c: f64, d: f64| {
+            let ix = |p: i32| (b.powi(p + 1) - a.powi(p + 1)) / (p + 1) as f64;
+            let iy = |p: i32| (d.powi(p + 1) - c.powi(p + 1)) / (p + 1) as f64;
+            0.3 * ix(0) * iy(0) + 1.1 * ix(1) * iy(0) - 0.7 * ix(0) * iy(1)
+                + 0.9 * ix(1) * iy(1)
+                + 0.4 * ix(2) * iy(0)
+                + 0.8 * ix(2) * iy(1)
+        };
+        let u: Vec<f64> = coords.iter().map(|&(x, y)| f(x, y)).collect();
+        for (a, b, c, d) in [
+            (0.1, 1.3, -0.2, 0.6),
+            (0.35, 0.45, 0.15, 0.25),
+            (-1.0, 2.0, -1.0, 2.0),
+        ] {
+            let mut w = Vec::new();
+            s.add_rect_weights(a, b, c, d, 1.0, &mut w);
+            let got: f64 = w.iter().map(|&(dof, wt)| wt * u[dof]).sum();
+            // Off the surface nothing is integrated.
+            let want = exact(a.max(0.0), b.min(1.5), c.max(-0.5), d.min(0.9));
+            assert!((got - want).abs() < 1e-13, "{got} vs {want}");
+        }
+        let w = s.point_weights(0.7, 0.33).unwrap();
+        let got: f64 = w.iter().map(|&(dof, wt)| wt * u[dof]).sum();
+        assert!((got - f(0.7, 0.33)).abs() < 1e-13);
+        assert!(s.point_weights(1.6, 0.0).is_none());
+    }
+}
