@@ -286,9 +286,11 @@ class _PassProgress:
         self.shown = True
 
     def finish(self) -> None:
+        """End the line (the pass returned or raised)."""
         if self.shown:
             print(
-                f"\r[hbr] pass on the {self.label}: done in {time.perf_counter() - self.t0:.1f} s" + " " * 30,
+                f"\r[hbr] pass on the {self.label}: ended after {time.perf_counter() - self.t0:.1f} s"
+                + " " * 30,
                 file=sys.stderr,
                 flush=True,
             )
@@ -391,19 +393,21 @@ def simulate(
         kwargs.update(road="linear", road_data=road.core_data(u0))
     if progress:
         kwargs["progress"] = _PassProgress(f"{sc.road_model} road, {sc.coupling} coupling")
-    (out,), core_info = _core.simulate_pass(
-        [vehicle],
-        float(profile.x[0]),
-        float(profile.dx),
-        tracks,
-        sc.dt,
-        sc.beta,
-        sc.gamma,
-        n_steps,
-        **kwargs,
-    )
-    if progress:
-        kwargs["progress"].finish()
+    try:
+        (out,), core_info = _core.simulate_pass(
+            [vehicle],
+            float(profile.x[0]),
+            float(profile.dx),
+            tracks,
+            sc.dt,
+            sc.beta,
+            sc.gamma,
+            n_steps,
+            **kwargs,
+        )
+    finally:
+        if progress:
+            kwargs["progress"].finish()
     t = np.arange(n_steps + 1) * sc.dt
     seats, humans, positions = {}, {}, {}
     for name, (seat, person, i1, i2) in system.passengers.items():
