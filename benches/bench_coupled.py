@@ -40,8 +40,9 @@ def coupled_step_vs_solve(quick: bool) -> dict:
         )
     a, b = infos[n1], infos[n2]
     t_step = (b["pass_s"] - a["pass_s"]) / (n2 - n1)
-    # The core times its own solves with the pass's factor.
-    t_solve = b["solve_s"] / b["n_solves"]
+    # One solve with the pass's factor: the core times the steps whose free response is solved alone
+    # (on the others it shares one pass over the factor with newly needed K̂⁻¹ columns).
+    t_solve = b["single_solve_s"] / b["single_solves"]
     info = b
     solves_per_step = (b["n_solves"] - a["n_solves"]) / (n2 - n1)
     ratio = t_step / t_solve
@@ -55,6 +56,7 @@ def coupled_step_vs_solve(quick: bool) -> dict:
         "nnz_l": int(info["nnz_l"]),
         "steps": [n1, n2],
         "solves_per_step": solves_per_step,
+        "columns_per_step": solves_per_step - 1.0,
         "step_s": t_step,
         "solve_s": t_solve,
         "projected_paper_mesh_10s_pass_h": projected / 3600,

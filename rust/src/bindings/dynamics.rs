@@ -344,6 +344,8 @@ fn simulate_pass_py<'py>(
             )?;
             info.set_item("n_solves", lr.n_solves)?;
             info.set_item("solve_s", lr.solve_seconds)?;
+            info.set_item("single_solves", lr.single_solves)?;
+            info.set_item("single_solve_s", lr.single_solve_seconds)?;
             info.set_item("nnz_l", lr.factor().symbolic().nnz_l())?;
             info.set_item("factor_s", lr.factor().factor_seconds())?;
             info.set_item("road_final", lr.displacement().to_vec().into_pyarray(py))?;

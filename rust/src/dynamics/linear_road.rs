@@ -10,8 +10,9 @@
 //! 3. the road's answer: d = d0 + G·P with d0 = −wᵀu_free and G = wᵀK̂⁻¹w; ḋ = v0 + a1·G·P;
 //! 4. after the loop solves P: u₁ = u_free − Σ P_c·K̂⁻¹w_c.
 //!
-//! K̂⁻¹ columns of surface DOFs are computed when a wheel first reaches them and kept while in use, so
-//! a moving wheel costs about one extra solve per surface node it crosses, not per step.
+//! K̂⁻¹ columns of surface DOFs are computed when a footprint first reaches them — in the same solve as
+//! that step's free response (several right-hand sides, one pass over the factor) — and kept while in
+//! use, so a moving wheel costs a fraction of a solve per node line it crosses, not a solve per step.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -128,6 +129,10 @@ pub struct LinearRoad {
     /// cost report (the step's cost beyond its solves is what the coupling adds).
     pub n_solves: usize,
     pub solve_seconds: f64,
+    /// Steps whose free response was a solve of its own (no new columns with it) and their solve time
+    /// (s): the time of one solve with this factor.
+    pub single_solves: usize,
+    pub single_solve_seconds: f64,
     record: Vec<usize>,
     history: Vec<f64>,
     initial: Option<Vec<f64>>,
@@ -193,6 +198,8 @@ impl LinearRoad {
             step: 0,
             n_solves: 0,
             solve_seconds: 0.0,
+            single_solves: 0,
+            single_solve_seconds: 0.0,
             record,
             history: Vec::new(),
             initial: None,
@@ -239,21 +246,25 @@ impl LinearRoad {
             *used = self.step;
             return Ok(Arc::clone(col));
         }
-        if self.columns.len() >= self.capacity {
-            // Drop the least recently used column (wheels move on; they do not come back).
-            if let Some((&old, _)) = self.columns.iter().min_by_key(|(_, (_, used))| *used) {
-                self.columns.remove(&old);
-            }
-        }
         let mut col = vec![0.0; self.n_dof()];
         col[dof] = 1.0;
         let t0 = std::time::Instant::now();
         self.factor.solve_in_place(&mut col)?;
         self.solve_seconds += t0.elapsed().as_secs_f64();
         self.n_solves += 1;
+        Ok(self.insert_column(dof, col))
+    }
+
+    fn insert_column(&mut self, dof: usize, col: Vec<f64>) -> Arc<Vec<f64>> {
+        if self.columns.len() >= self.capacity {
+            // Drop the least recently used column (wheels move on; they do not come back).
+            if let Some((&old, _)) = self.columns.iter().min_by_key(|(_, (_, used))| *used) {
+                self.columns.remove(&old);
+            }
+        }
         let col = Arc::new(col);
         self.columns.insert(dof, (Arc::clone(&col), self.step));
-        Ok(col)
+        col
     }
 
     fn record_now(&mut self) {
@@ -344,18 +355,6 @@ impl Road for LinearRoad {
         self.step = step;
         let a = self.consts;
         let n = self.n_dof();
-        // Free response: the history terms of Newmark, solved once.
-        let [xm, xc] = &mut self.scratch;
-        for i in 0..n {
-            xm[i] = a[0] * self.u[i] + a[2] * self.v[i] + a[3] * self.a[i];
-            xc[i] = a[1] * self.u[i] + a[4] * self.v[i] + a[5] * self.a[i];
-        }
-        history_product(&self.m, &self.c, xm, xc, &mut self.u_free);
-        let t0 = std::time::Instant::now();
-        self.factor.solve_in_place(&mut self.u_free)?;
-        self.solve_seconds += t0.elapsed().as_secs_f64();
-        self.n_solves += 1;
-
         self.weights.clear();
         for p in places {
             let w = footprint_weights(&self.surface, p.x, p.y, &p.footprint).map_err(|msg| {
@@ -373,6 +372,48 @@ impl Road for LinearRoad {
         // Keep every column this step needs, and those of the cells just crossed, in the cache.
         let need: usize = self.weights.iter().map(Vec::len).sum();
         self.capacity = self.capacity.max(2 * need);
+        let mut missing: Vec<usize> = Vec::new();
+        for &(dof, _) in self.weights.iter().flatten() {
+            match self.columns.get_mut(&dof) {
+                Some((_, used)) => *used = step,
+                None if !missing.contains(&dof) => missing.push(dof),
+                None => {}
+            }
+        }
+        // Free response: the history terms of Newmark, solved once — together with the K̂⁻¹ columns of
+        // surface nodes a footprint has just reached (one pass over the factor for all of them).
+        let [xm, xc] = &mut self.scratch;
+        for i in 0..n {
+            xm[i] = a[0] * self.u[i] + a[2] * self.v[i] + a[3] * self.a[i];
+            xc[i] = a[1] * self.u[i] + a[4] * self.v[i] + a[5] * self.a[i];
+        }
+        history_product(&self.m, &self.c, xm, xc, &mut self.u_free);
+        let t0 = std::time::Instant::now();
+        if missing.is_empty() {
+            self.factor.solve_in_place(&mut self.u_free)?;
+            self.single_solves += 1;
+            self.single_solve_seconds += t0.elapsed().as_secs_f64();
+        } else {
+            let k = missing.len();
+            let mut rhs = vec![0.0; n * (1 + k)];
+            rhs[..n].copy_from_slice(&self.u_free);
+            for (j, &dof) in missing.iter().enumerate() {
+                rhs[n * (1 + j) + dof] = 1.0;
+            }
+            self.factor
+                .solve_many(faer::MatMut::from_column_major_slice_mut(
+                    &mut rhs,
+                    n,
+                    1 + k,
+                ))?;
+            self.u_free.copy_from_slice(&rhs[..n]);
+            for (j, &dof) in missing.iter().enumerate() {
+                self.insert_column(dof, rhs[n * (1 + j)..n * (2 + j)].to_vec());
+            }
+        }
+        self.solve_seconds += t0.elapsed().as_secs_f64();
+        self.n_solves += 1 + missing.len();
+
         let nc = places.len();
         for (ci, w) in self.weights.iter().enumerate() {
             let (mut d0, mut v0) = (0.0, 0.0);
