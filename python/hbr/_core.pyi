@@ -32,12 +32,14 @@ def simulate_pass(
     "contact_track", "contact_k", "contact_c", "contact_x", "contact_y", "contact_static_force", "x0",
     "y0", "speed", "q0", "v0", optional footprints "contact_patch_length", "contact_patch_width" (m),
     "contact_patch_count", "contact_patch_spacing" (m). road: "rigid" or "linear" (road_data: "n",
-    "K"/"M"/"C" CSC tuples, "surface_x", "surface_y", "surface_dof", optional "node_xyz", "dof_node",
-    "record", "u0", "parallel"). ``progress(steps_done, n_steps)`` is called about twice a second while
-    the pass runs; an exception it raises, or Ctrl-C, cancels the pass and is re-raised. Returns
-    per-vehicle arrays ("q", "v", "a", "contact_force", "road_deflection", "roughness", "contact_x":
-    views of one :class:`HistoryBuffer`) and info ("iterations"; for a linear road "road_history",
-    "n_solves", "solve_s", "pass_s", "nnz_l", "factor_s", "road_final")."""
+    "K"/"M"/"C" CSC tuples, "surface_x", "surface_y", "surface_cells" ((cells, 4|8) face-node DOFs, -1
+    fixed: ``RoadModel.surface_cells()``), optional "node_xyz", "dof_node", "record", "u0", "parallel").
+    ``progress(steps_done, n_steps)`` is called about twice a second while the pass runs (the FE road's
+    ordering and factorisation included, at step 0); an exception it raises, or Ctrl-C, cancels the pass
+    at its next step and is re-raised. Returns per-vehicle arrays ("q", "v", "a", "contact_force",
+    "road_deflection", "roughness", "contact_x": views of one :class:`HistoryBuffer`, which any one of
+    them keeps alive) and info ("iterations"; for a linear road "road_history", "n_solves", "solve_s",
+    "single_solves", "single_solve_s", "pass_s", "nnz_l", "factor_s", "road_final")."""
 
 class HistoryBuffer:
     """Owner of one vehicle's histories (the base object of its arrays)."""
@@ -50,7 +52,7 @@ def sample_profile(
 def footprint_weights(
     surface_x: list[float],
     surface_y: list[float],
-    surface_dof: object,
+    surface_cells: object,
     x: list[float],
     y: list[float],
     length: list[float],

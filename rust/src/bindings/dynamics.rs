@@ -211,7 +211,7 @@ fn surface_of(xs: Vec<f64>, ys: Vec<f64>, cells: PyReadonlyArray2<'_, i64>) -> P
 /// symmetric), "surface_x", "surface_y", "surface_cells" (see [`surface_of`]), optional
 /// "node_xyz" (N, 3) and "dof_node" (n,) for the nested-dissection ordering, "record" (DOFs kept over
 /// time), "u0" (initial static displacement), "parallel" (bool).
-fn linear_road(d: &Bound<'_, PyDict>, nm: &Newmark) -> PyResult<LinearRoad> {
+fn linear_road(d: &Bound<'_, PyDict>) -> PyResult<RoadInput> {
     let n: usize = item(d, "n", "road_data")?.extract()?;
     let (k, m, c) = (csc(d, "K", n)?, csc(d, "M", n)?, csc(d, "C", n)?);
     let surface = surface_of(
@@ -219,7 +219,7 @@ fn linear_road(d: &Bound<'_, PyDict>, nm: &Newmark) -> PyResult<LinearRoad> {
         vec1(d, "surface_y", "road_data")?,
         item(d, "surface_cells", "road_data")?.extract()?,
     )?;
-    let ordering = match (d.get_item("node_xyz")?, d.get_item("dof_node")?) {
+    let nodes = match (d.get_item("node_xyz")?, d.get_item("dof_node")?) {
         (Some(xyz), Some(dn)) => {
             let xyz: PyReadonlyArray2<f64> = xyz.extract()?;
             let dn: Vec<usize> = dn.extract()?;
@@ -229,9 +229,9 @@ fn linear_road(d: &Bound<'_, PyDict>, nm: &Newmark) -> PyResult<LinearRoad> {
                 .into_iter()
                 .map(|r| [r[0], r[1], r[2]])
                 .collect();
-            Ordering::nested_dissection(&xyz, &dn).map_err(super::to_py)?
+            Some((xyz, dn))
         }
-        _ => Ordering::Amd,
+        _ => None,
     };
     let record: Vec<usize> = match d.get_item("record")? {
         Some(r) => r.extract()?,
@@ -241,19 +241,61 @@ fn linear_road(d: &Bound<'_, PyDict>, nm: &Newmark) -> PyResult<LinearRoad> {
         Some(p) => p.extract()?,
         None => true,
     };
-    let solver = if parallel {
-        SparseCholesky::parallel()
-    } else {
-        SparseCholesky::sequential()
+    let u0 = match d.get_item("u0")? {
+        Some(u0) => Some(u0.extract::<PyReadonlyArray1<f64>>()?.as_array().to_vec()),
+        None => None,
     };
-    let mut road =
-        LinearRoad::new(m, c, k, surface, nm, &ordering, solver, record).map_err(super::to_py)?;
-    if let Some(u0) = d.get_item("u0")? {
-        let u0: PyReadonlyArray1<f64> = u0.extract()?;
-        road.set_initial_displacement(u0.as_array().to_vec())
-            .map_err(super::to_py)?;
+    Ok(RoadInput {
+        m,
+        c,
+        k,
+        surface,
+        nodes,
+        record,
+        parallel,
+        u0,
+    })
+}
+
+/// A flexible road as read from its dict (with the GIL); [`RoadInput::build`] orders and factorises it
+/// (without the GIL, on the pass's worker thread).
+struct RoadInput {
+    m: SparseColMat<usize, f64>,
+    c: SparseColMat<usize, f64>,
+    k: SparseColMat<usize, f64>,
+    surface: Surface,
+    nodes: Option<(Vec<[f64; 3]>, Vec<usize>)>,
+    record: Vec<usize>,
+    parallel: bool,
+    u0: Option<Vec<f64>>,
+}
+
+impl RoadInput {
+    fn build(self, nm: &Newmark) -> crate::error::Result<LinearRoad> {
+        let ordering = match &self.nodes {
+            Some((xyz, dn)) => Ordering::nested_dissection(xyz, dn)?,
+            None => Ordering::Amd,
+        };
+        let solver = if self.parallel {
+            SparseCholesky::parallel()
+        } else {
+            SparseCholesky::sequential()
+        };
+        let mut road = LinearRoad::new(
+            self.m,
+            self.c,
+            self.k,
+            self.surface,
+            nm,
+            &ordering,
+            solver,
+            self.record,
+        )?;
+        if let Some(u0) = self.u0 {
+            road.set_initial_displacement(u0)?;
+        }
+        Ok(road)
     }
-    Ok(road)
 }
 
 /// simulate_pass(vehicles, profile_x0, profile_dx, profile_tracks, dt, beta, gamma, n_steps,
@@ -315,7 +357,8 @@ fn simulate_pass_py<'py>(
     };
     let info = PyDict::new(py);
     let out = match road {
-        "rigid" if progress.is_none() => py
+        // Short rigid passes (milliseconds) skip the worker thread.
+        "rigid" if progress.is_none() && n_steps * runs.len() < 1_000_000 => py
             .detach(move || simulate_pass(&runs, &mut RigidRoad, &profile, &nm, &opts))
             .map_err(super::to_py)?,
         "rigid" => run_watched(py, &opts, progress, |o| {
@@ -325,14 +368,20 @@ fn simulate_pass_py<'py>(
         "linear" => {
             let d =
                 road_data.ok_or_else(|| PyValueError::new_err("road='linear' needs road_data"))?;
-            let mut lr = linear_road(&d, &nm)?;
-            let (out, lr, pass_s) = run_watched(py, &opts, progress, move |o| {
-                let t0 = std::time::Instant::now();
-                let out = simulate_pass(&runs, &mut lr as &mut dyn Road, &profile, &nm, o);
-                (out, lr, t0.elapsed().as_secs_f64())
+            let input = linear_road(&d)?;
+            // The ordering and factorisation run on the worker too (progress shows step 0 meanwhile).
+            let (built, pass_s) = run_watched(py, &opts, progress, move |o| {
+                let mut pass_s = 0.0;
+                let built = input.build(&nm).and_then(|mut lr| {
+                    let t0 = std::time::Instant::now();
+                    let out = simulate_pass(&runs, &mut lr as &mut dyn Road, &profile, &nm, o);
+                    pass_s = t0.elapsed().as_secs_f64();
+                    out.map(|out| (out, lr))
+                });
+                (built, pass_s)
             })?;
+            let (out, lr) = built.map_err(super::to_py)?;
             info.set_item("pass_s", pass_s)?;
-            let out = out.map_err(super::to_py)?;
             let nrec = if out.n_samples > 0 {
                 lr.history().len() / out.n_samples
             } else {

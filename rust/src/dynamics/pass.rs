@@ -239,7 +239,7 @@ fn off_profile(
 /// The error for a vehicle whose state left the bounds (|q| > limit, or NaN/inf in q or q̇).
 fn diverged(vi: usize, step: usize, t: f64, q: &[f64], v: &[f64], limit: f64) -> HbrError {
     let i = (0..q.len())
-        .find(|&i| !(q[i].abs() <= limit && v[i].is_finite()))
+        .find(|&i| !(q[i].abs() <= limit && q[i].is_finite() && v[i].is_finite()))
         .unwrap_or(0);
     HbrError::Simulation {
         step,
@@ -406,9 +406,26 @@ pub fn simulate_pass(
 
     if road.is_rigid() && !opts.contact_loss {
         // Vehicles on a rigid road do not interact: each runs its whole pass alone, in a tight loop.
+        // The fault reported is the one the general loop, stepping all vehicles together, would meet
+        // first: the earliest step; at one step, leaving the profile before diverging, lower vehicle
+        // and contact indices first.
+        let mut fault: Option<HbrError> = None;
+        for (vi, live) in lives.iter().enumerate() {
+            if let Some(e) = first_off_profile(live, vi, profile, nm, opts.n_steps) {
+                keep_earliest(&mut fault, e);
+            }
+        }
+        let run_to = fault
+            .as_ref()
+            .map_or(opts.n_steps, |e| fault_step(e).saturating_sub(1));
         let nv = lives.len();
         for (vi, live) in lives.iter_mut().enumerate() {
-            rigid_run(live, vi, nv, profile, nm, opts, limit)?;
+            if let Some(e) = rigid_run(live, vi, nv, profile, nm, opts, limit, run_to)? {
+                keep_earliest(&mut fault, e);
+            }
+        }
+        if let Some(e) = fault {
+            return Err(e);
         }
         if let Some(p) = &opts.progress {
             p.store(opts.n_steps, Ordering::Relaxed);
@@ -508,7 +525,7 @@ pub fn simulate_pass(
                 acc[i] = a1;
                 q[i] = q1;
             }
-            if (0..n).any(|i| !(q[i].abs() <= limit && v[i].is_finite())) {
+            if (0..n).any(|i| !(q[i].abs() <= limit && q[i].is_finite() && v[i].is_finite())) {
                 return Err(diverged(vi, step, t, q, v, limit));
             }
             record(
@@ -549,10 +566,50 @@ pub fn simulate_pass(
     })
 }
 
-/// One vehicle's whole pass on a rigid road (sample 0 already recorded): each step samples the
-/// roughness under the contacts, forms the road input f = k∘r + c∘ṙ, and takes the Newmark step as one
-/// product q₁ = [P | S]·[q; q̇; q̈; f]. The contacts' paths are checked against the profile before the
-/// loop, so the loop itself has no error paths except divergence.
+/// The step at which a simulation fault happened (0 for other errors).
+fn fault_step(e: &HbrError) -> usize {
+    match e {
+        HbrError::Simulation { step, .. } => *step,
+        _ => 0,
+    }
+}
+
+/// Keep `e` if it happened strictly before the fault kept so far.
+fn keep_earliest(kept: &mut Option<HbrError>, e: HbrError) {
+    if kept.as_ref().is_none_or(|k| fault_step(&e) < fault_step(k)) {
+        *kept = Some(e);
+    }
+}
+
+/// The first step at which a contact of this vehicle is off the profile, as an error; None if the
+/// whole pass stays on it (a contact's x is linear in time: inside at both ends is inside throughout).
+fn first_off_profile(
+    live: &Live,
+    vi: usize,
+    profile: &RoughnessProfile,
+    nm: &Newmark,
+    n_steps: usize,
+) -> Option<HbrError> {
+    let dt = nm.dt;
+    let x_at = |j: usize, s: usize| live.x0 + live.speed * (s as f64 * dt) + live.dir * live.cx[j];
+    let off = |j: usize, s: usize| profile.sample(live.track[j], x_at(j, s)).is_none();
+    let mut first: Option<(usize, usize)> = None;
+    for j in 0..live.stepper.nc {
+        if off(j, 0) || off(j, n_steps) {
+            let s = (0..=n_steps).find(|&s| off(j, s)).unwrap_or(n_steps);
+            if first.is_none_or(|(s0, _)| s < s0) {
+                first = Some((s, j));
+            }
+        }
+    }
+    first.map(|(s, j)| off_profile(vi, j, s, s as f64 * dt, x_at(j, s), profile))
+}
+
+/// One vehicle's pass on a rigid road, steps 1..=`run_to` (sample 0 already recorded; the contacts'
+/// paths checked against the profile by [`first_off_profile`]): each step samples the roughness under
+/// the contacts, forms the road input f = k∘r + c∘ṙ, and takes the Newmark step as one product
+/// q₁ = [P | S]·[q; q̇; q̈; f]. Returns the divergence fault, if any; Err only when cancelled.
+#[allow(clippy::too_many_arguments)]
 fn rigid_run(
     live: &mut Live,
     vi: usize,
@@ -561,30 +618,12 @@ fn rigid_run(
     nm: &Newmark,
     opts: &PassOptions,
     limit: f64,
-) -> Result<()> {
+    run_to: usize,
+) -> Result<Option<HbrError>> {
     let (n, nc) = (live.stepper.n, live.stepper.nc);
     let n_steps = opts.n_steps;
     let dt = nm.dt;
     let a = nm.constants();
-    // A contact's x is linear in time: inside the profile at both ends means inside throughout.
-    let t_end = n_steps as f64 * dt;
-    for j in 0..nc {
-        for (step, t) in [(0, 0.0), (n_steps, t_end)] {
-            let x = live.x0 + live.speed * t + live.dir * live.cx[j];
-            if profile.sample(live.track[j], x).is_none() {
-                // Report the first step outside, as the general loop would.
-                let first = (0..=n_steps)
-                    .find(|&s| {
-                        let x = live.x0 + live.speed * (s as f64 * dt) + live.dir * live.cx[j];
-                        profile.sample(live.track[j], x).is_none()
-                    })
-                    .unwrap_or(step);
-                let t = first as f64 * dt;
-                let x = live.x0 + live.speed * t + live.dir * live.cx[j];
-                return Err(off_profile(vi, j, first, t, x, profile));
-            }
-        }
-    }
     let m3 = 3 * n;
     // x = [q; q̇; q̈; f]: the state and this step's road input, the operand of the step product.
     let mut x = vec![0.0; m3 + nc];
@@ -593,7 +632,7 @@ fn rigid_run(
     let mut rough = vec![0.0; nc];
     let st = &live.stepper;
     let out = live.out.histories_mut();
-    for step in 1..=n_steps {
+    for step in 1..=run_to {
         if step % 1024 == 0 {
             if let Some(c) = &opts.cancel {
                 if c.load(Ordering::Relaxed) {
@@ -628,10 +667,10 @@ fn rigid_run(
             acc[i] = a1;
             q[i] = q1[i];
             // NaN fails both comparisons.
-            ok &= q1[i].abs() <= limit && v[i].abs() < f64::INFINITY;
+            ok &= q1[i].abs() <= limit && q1[i].abs() < f64::INFINITY && v[i].abs() < f64::INFINITY;
         }
         if !ok {
-            return Err(diverged(vi, step, t, q, v, limit));
+            return Ok(Some(diverged(vi, step, t, q, v, limit)));
         }
         out.q[step * n..(step + 1) * n].copy_from_slice(q);
         out.v[step * n..(step + 1) * n].copy_from_slice(v);
@@ -645,7 +684,7 @@ fn rigid_run(
         }
     }
     live.state.copy_from_slice(&x[..m3]);
-    Ok(())
+    Ok(None)
 }
 
 /// Store sample `step` of a vehicle; the contact force follows from the tyre law on the new state.
@@ -976,6 +1015,53 @@ mod tests {
                 assert!(e <= tol, "{name}: fast and general paths differ by {e}");
             }
         }
+    }
+
+    /// A cancel flag stops a pass with an error naming the step, on both loops; two vehicles leaving the
+    /// profile report the earliest step, whichever vehicle it is, on both loops alike.
+    #[test]
+    fn cancel_and_the_earliest_fault() {
+        use std::sync::atomic::AtomicBool;
+        let prof = sine_profile(0.01, 3.7, 300.0, 0.05);
+        let nm = Newmark::average_acceleration(1e-3).unwrap();
+        let run = |x0: f64, speed: f64| VehicleRun {
+            model: quarter_car(100.0),
+            x0,
+            y0: 0.0,
+            speed,
+            q0: vec![0.0; 2],
+            v0: vec![0.0; 2],
+        };
+        let cancel = Arc::new(AtomicBool::new(true));
+        let opts = PassOptions {
+            n_steps: 5000,
+            cancel: Some(Arc::clone(&cancel)),
+            ..Default::default()
+        };
+        for road in [&mut RigidRoad as &mut dyn Road, &mut UndeclaredRigidRoad] {
+            let e = simulate_pass(&[run(10.0, 10.0)], road, &prof, &nm, &opts).unwrap_err();
+            let HbrError::Simulation { step, message, .. } = e else {
+                panic!("not a simulation error: {e}")
+            };
+            assert!(
+                message.contains("cancelled") && step <= 1024,
+                "{step}: {message}"
+            );
+        }
+        // Vehicle 0 leaves the far end (300 m) at t = 2.9 s, vehicle 1 the near end (0 m) at t = 0.5 s.
+        let runs = [run(271.0, 10.0), run(5.0, -10.0)];
+        let opts = PassOptions {
+            n_steps: 5000,
+            ..Default::default()
+        };
+        let mut seen = Vec::new();
+        for road in [&mut RigidRoad as &mut dyn Road, &mut UndeclaredRigidRoad] {
+            let e = simulate_pass(&runs, road, &prof, &nm, &opts).unwrap_err();
+            assert!(e.to_string().contains("vehicle 1, contact 0"), "{e}");
+            seen.push(fault_step(&e));
+        }
+        assert_eq!(seen[0], seen[1]);
+        assert_eq!(seen[0], 501);
     }
 
     /// A massless spring road, preloaded by the static loads (it deflects by (P − P_s)/k), under an

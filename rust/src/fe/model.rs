@@ -14,7 +14,7 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use super::assembly::{scatter, scatter_coloured, Pattern, Units, NONE};
 use super::element::{self, ElementKind, Material, Reference, HEX20_NAT};
 use super::mesh::Mesh;
-use super::surface::{face_shape, locate, Surface, FACE_NODES_HEX20, FACE_NODES_HEX8};
+use super::surface::{face_shape, Surface, FACE_NODES_HEX20, FACE_NODES_HEX8};
 use crate::error::{HbrError, Result};
 
 /// What to assemble.
@@ -611,17 +611,14 @@ impl FeModel {
     /// of the top face of the surface element there and their weights (a constrained DOF is NONE).
     /// The same weights turn a vertical point force into consistent nodal forces.
     pub fn surface_weights(&self, x: f64, y: f64) -> Result<Vec<(usize, f64)>> {
-        let outside =
-            || HbrError::invalid("point", format!("({x}, {y}) is outside the road surface"));
-        let (i, j, xi, eta) = locate(&self.mesh.xs, &self.mesh.ys, x, y).ok_or_else(outside)?;
-        let conn = self
-            .mesh
-            .element_nodes(self.mesh.element_index(i, j, self.mesh.nz() - 1));
+        let top = self.mesh.zs[self.mesh.nz()];
+        let (e, nat) = self.locate([x, y, top], None)?;
+        let conn = self.mesh.element_nodes(e);
         let face: &[usize] = match self.mesh.kind {
             ElementKind::Hex8 => &FACE_NODES_HEX8,
             ElementKind::Hex20 => &FACE_NODES_HEX20,
         };
-        let n = face_shape(face.len(), xi, eta);
+        let n = face_shape(face.len(), nat[0], nat[1]);
         Ok(face
             .iter()
             .zip(n)
@@ -629,6 +626,7 @@ impl FeModel {
             .collect())
     }
 
+    /// Consistent nodal loads (N) of self-weight, gravity `g` (m/s²) acting in −z.
     pub fn gravity_load(&self, g: f64) -> Vec<f64> {
         match self.mesh.kind {
             ElementKind::Hex8 => self.gravity_kind::<8>(g),
