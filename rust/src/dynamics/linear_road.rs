@@ -108,10 +108,103 @@ fn history_product(
     }
 }
 
+/// M and C on their shared pattern, upper triangle only (row ≤ column), values interleaved and row
+/// indices in 32 bits: y = M·xm + C·xc reads 20 bytes per stored entry instead of the full product's
+/// 24 per entry of both triangles — under half the memory traffic of the step's history term. The
+/// columns are split into a fixed number of parts of equal work, each summed into its own buffer and
+/// the buffers added in order, so the result does not depend on the number of threads.
+struct SymmetricHistory {
+    col_ptr: Vec<usize>,
+    row: Vec<u32>,
+    mc: Vec<[f64; 2]>,
+    parts: Vec<std::ops::Range<usize>>,
+    partial: Vec<Vec<f64>>,
+}
+
+impl SymmetricHistory {
+    const PARTS: usize = 4;
+
+    /// None unless M and C share a pattern and the size fits 32-bit indices.
+    fn new(m: &SparseColMat<usize, f64>, c: &SparseColMat<usize, f64>) -> Option<Self> {
+        let (ms, cs) = (m.as_ref().symbolic(), c.as_ref().symbolic());
+        let n = m.ncols();
+        if ms.col_ptr() != cs.col_ptr() || ms.row_idx() != cs.row_idx() || n >= u32::MAX as usize {
+            return None;
+        }
+        let (cp, ri) = (ms.col_ptr(), ms.row_idx());
+        let (mut col_ptr, mut row, mut mc) = (vec![0usize], Vec::new(), Vec::new());
+        for j in 0..n {
+            for k in cp[j]..cp[j + 1] {
+                if ri[k] <= j {
+                    row.push(ri[k] as u32);
+                    mc.push([m.val()[k], c.val()[k]]);
+                }
+            }
+            col_ptr.push(row.len());
+        }
+        let total = row.len();
+        let mut parts = Vec::with_capacity(Self::PARTS);
+        let mut start = 0;
+        for p in 1..=Self::PARTS {
+            let end = if p == Self::PARTS {
+                n
+            } else {
+                col_ptr
+                    .partition_point(|&v| v < total * p / Self::PARTS)
+                    .min(n)
+            };
+            parts.push(start..end.max(start));
+            start = end.max(start);
+        }
+        Some(SymmetricHistory {
+            col_ptr,
+            row,
+            mc,
+            parts,
+            partial: vec![vec![0.0; n]; Self::PARTS],
+        })
+    }
+
+    fn product(&mut self, xm: &[f64], xc: &[f64], y: &mut [f64]) {
+        use rayon::prelude::*;
+        let (cp, row, mc) = (&self.col_ptr, &self.row, &self.mc);
+        self.partial
+            .par_iter_mut()
+            .zip(self.parts.par_iter())
+            .for_each(|(acc, cols)| {
+                acc.fill(0.0);
+                for j in cols.clone() {
+                    let (xmj, xcj) = (xm[j], xc[j]);
+                    let mut own = 0.0;
+                    for k in cp[j]..cp[j + 1] {
+                        let i = row[k] as usize;
+                        let [a, b] = mc[k];
+                        own += a * xm[i] + b * xc[i];
+                        if i != j {
+                            acc[i] += a * xmj + b * xcj;
+                        }
+                    }
+                    acc[j] += own;
+                }
+            });
+        y.par_iter_mut()
+            .with_min_len(4096)
+            .enumerate()
+            .for_each(|(i, yi)| {
+                *yi = self.partial.iter().map(|p| p[i]).sum();
+            });
+    }
+}
+
+enum HistoryMatrices {
+    Symmetric(SymmetricHistory),
+    Full(SparseColMat<usize, f64>, SparseColMat<usize, f64>),
+}
+
 /// A linear road model behind the [`Road`] interface.
 pub struct LinearRoad {
-    m: SparseColMat<usize, f64>,
-    c: SparseColMat<usize, f64>,
+    /// The history term's M and C: upper triangle when they share a pattern, else both whole.
+    history_mc: HistoryMatrices,
     factor: Factor,
     surface: Surface,
     consts: [f64; 8],
@@ -180,9 +273,12 @@ impl LinearRoad {
         let consts = nm.constants();
         let k_hat = effective(&k, &m, &c, consts[0], consts[1])?;
         let factor = solver.factor(k_hat.as_ref(), ordering)?;
+        let history_mc = match SymmetricHistory::new(&m, &c) {
+            Some(h) => HistoryMatrices::Symmetric(h),
+            None => HistoryMatrices::Full(m, c),
+        };
         Ok(LinearRoad {
-            m,
-            c,
+            history_mc,
             factor,
             surface,
             consts,
@@ -387,7 +483,10 @@ impl Road for LinearRoad {
             xm[i] = a[0] * self.u[i] + a[2] * self.v[i] + a[3] * self.a[i];
             xc[i] = a[1] * self.u[i] + a[4] * self.v[i] + a[5] * self.a[i];
         }
-        history_product(&self.m, &self.c, xm, xc, &mut self.u_free);
+        match &mut self.history_mc {
+            HistoryMatrices::Symmetric(h) => h.product(xm, xc, &mut self.u_free),
+            HistoryMatrices::Full(m, c) => history_product(m, c, xm, xc, &mut self.u_free),
+        }
         let t0 = std::time::Instant::now();
         if missing.is_empty() {
             self.factor.solve_in_place(&mut self.u_free)?;
@@ -449,22 +548,44 @@ impl Road for LinearRoad {
 
     fn commit(&mut self, _places: &[ContactPlace], forces: &[f64]) -> Result<()> {
         let a = self.consts;
-        // u₁ = u_free − Σ P_c·K̂⁻¹w_c, built in place of u_free.
-        let mut u_new = std::mem::take(&mut self.u_free);
-        for ci in 0..forces.len() {
-            for k in 0..self.weights[ci].len() {
-                let (dof, wt) = self.weights[ci][k];
-                let col = self.column(dof)?;
-                let s = wt * forces[ci];
-                for (ui, ci_) in u_new.iter_mut().zip(col.iter()) {
-                    *ui -= s * ci_;
+        // u₁ = u_free − Σ_d s_d·K̂⁻¹e_d with s_d = Σ_c P_c·w_cd over the loaded surface DOFs d, built in
+        // place of u_free; then the Newmark update of v and a. One blocked pass reads each column once.
+        let mut coef: Vec<(usize, f64)> = Vec::new();
+        for (w, &p) in self.weights.iter().zip(forces) {
+            for &(dof, wt) in w {
+                match coef.iter_mut().find(|e| e.0 == dof) {
+                    Some(e) => e.1 += wt * p,
+                    None => coef.push((dof, wt * p)),
                 }
             }
         }
-        for i in 0..self.n_dof() {
-            let a_new = a[0] * (u_new[i] - self.u[i]) - a[2] * self.v[i] - a[3] * self.a[i];
-            self.v[i] += a[6] * self.a[i] + a[7] * a_new;
-            self.a[i] = a_new;
+        let cols = coef
+            .iter()
+            .map(|&(dof, s)| Ok((self.column(dof)?, s)))
+            .collect::<Result<Vec<_>>>()?;
+        let mut u_new = std::mem::take(&mut self.u_free);
+        {
+            use rayon::prelude::*;
+            const BLOCK: usize = 4096;
+            let u = &self.u;
+            u_new
+                .par_chunks_mut(BLOCK)
+                .zip(self.v.par_chunks_mut(BLOCK))
+                .zip(self.a.par_chunks_mut(BLOCK))
+                .enumerate()
+                .for_each(|(b, ((un, vb), ab))| {
+                    let (off, len) = (b * BLOCK, un.len());
+                    for (col, s) in &cols {
+                        for (x, c) in un.iter_mut().zip(&col[off..off + len]) {
+                            *x -= s * c;
+                        }
+                    }
+                    for k in 0..len {
+                        let a_new = a[0] * (un[k] - u[off + k]) - a[2] * vb[k] - a[3] * ab[k];
+                        vb[k] += a[6] * ab[k] + a[7] * a_new;
+                        ab[k] = a_new;
+                    }
+                });
         }
         // Keep the old displacement's buffer for the next free response (no allocation per step).
         self.u_free = std::mem::replace(&mut self.u, u_new);
@@ -777,6 +898,59 @@ mod tests {
         .validate("fp")
         .is_err());
         assert!(Footprint { length: -1.0, ..fp }.validate("fp").is_err());
+    }
+
+    /// The upper-triangle history product equals the full one, and gives the same bits on 1 and 2
+    /// threads.
+    #[test]
+    fn symmetric_history_product_matches_the_full_product() {
+        let n = 3000;
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        // A banded symmetric pattern with a few long-range couplings, values differing in M and C.
+        let mut tm = Vec::new();
+        let mut tc = Vec::new();
+        for i in 0..n {
+            for j in [i, i + 1, i + 7, i + 513] {
+                if j < n {
+                    let (a, b) = (next(), next());
+                    tm.push(Triplet::new(i, j, a));
+                    tc.push(Triplet::new(i, j, b));
+                    if i != j {
+                        tm.push(Triplet::new(j, i, a));
+                        tc.push(Triplet::new(j, i, b));
+                    }
+                }
+            }
+        }
+        let m = SparseColMat::try_new_from_triplets(n, n, &tm).unwrap();
+        let c = SparseColMat::try_new_from_triplets(n, n, &tc).unwrap();
+        let xm: Vec<f64> = (0..n).map(|_| next()).collect();
+        let xc: Vec<f64> = (0..n).map(|_| next()).collect();
+        let mut full = vec![0.0; n];
+        history_product(&m, &c, &xm, &xc, &mut full);
+        let run = |threads: usize| {
+            let mut h = SymmetricHistory::new(&m, &c).unwrap();
+            let mut y = vec![0.0; n];
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| h.product(&xm, &xc, &mut y));
+            y
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one, two);
+        let err = one
+            .iter()
+            .zip(&full)
+            .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+        assert!(err < 1e-13, "{err}");
     }
 
     #[test]
