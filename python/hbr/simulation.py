@@ -307,7 +307,9 @@ def simulate(
 ) -> Result:
     """Run one scenario (default: the paper's case study) and return its :class:`Result`.
 
-    ``system``, ``profile`` and ``pavement`` replace the scenario's bus, road profile and FE pavement
+    ``system``, ``profile`` and ``pavement`` replace the scenario's bus (a given ``system`` brings its own
+    tyre footprints, :attr:`hbr.vehicle.VehicleSystem.contact_pressure`; ``tyre_contact`` applies to
+    the scenario's bus), road profile and FE pavement
     (custom vehicles, measured profiles already in memory — on the FE road in road coordinates —, other
     pavements); ``mesh`` a :class:`hbr.pavement.MeshSpec` for the scenario's preset. On the rigid road
     the vehicle starts with its rearmost tyre at the profile's start. On the FE road ("full"), with
