@@ -9,6 +9,8 @@ pub mod dynamics;
 pub mod error;
 pub mod fe;
 pub mod sparse;
+#[cfg(test)]
+mod test_util;
 
 #[cfg(feature = "python")]
 mod bindings;

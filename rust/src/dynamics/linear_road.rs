@@ -905,13 +905,7 @@ mod tests {
     #[test]
     fn symmetric_history_product_matches_the_full_product() {
         let n = 3000;
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut next = crate::test_util::uniform(7);
         // A banded symmetric pattern with a few long-range couplings, values differing in M and C.
         let mut tm = Vec::new();
         let mut tc = Vec::new();

@@ -61,10 +61,7 @@ impl Footprint {
         if self.length == 0.0 && self.count > 1 {
             return Err(HbrError::invalid(
                 name,
-                format!(
-                    "a point contact is one point, got count = {}",
-                    self.count
-                ),
+                format!("a point contact is one point, got count = {}", self.count),
             ));
         }
         if self.count > 1 && self.spacing < self.width {

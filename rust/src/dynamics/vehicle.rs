@@ -297,13 +297,7 @@ mod tests {
     fn simd_kernels_match_the_plain_product_bit_for_bit() {
         let (n, ld, cols) = (13, 16, 39);
         let mut a = vec![0.0; ld * cols];
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut next = crate::test_util::uniform(12345);
         for j in 0..cols {
             for i in 0..n {
                 a[j * ld + i] = next();
