@@ -476,41 +476,27 @@ pub fn simulate_pass(
                     - a[5] * live.state[2 * n + dof];
             }
         }
-        if road.is_rigid() && !opts.contact_loss {
-            for (vi, live) in lives.iter().enumerate() {
-                let o = offsets[vi];
-                for j in 0..live.stepper.nc {
-                    f[o + j] = live.stepper.k[j] * r[o + j] + live.stepper.c[j] * rdot[o + j];
-                    d[o + j] = 0.0;
-                }
-            }
-        } else {
-            if road.is_rigid() {
-                resp = RoadResponse::zeros(nc_total);
-            } else {
-                road.predict(step, t, &places, &mut resp)?;
-            }
-            let sys =
-                ContactSystem::new(&lives, &offsets, &resp, &r, &rdot, &z_free, &zd_free, a[1]);
-            let fail = |message: String| HbrError::Simulation {
-                step,
-                time: t,
-                message,
-            };
-            iterations[step] = match opts.coupling {
-                Coupling::Monolithic => sys
-                    .solve(opts.contact_loss, &mut f, &mut p_force)
-                    .map_err(fail)?,
-                Coupling::Iterative { eps, max_iter } => sys
-                    .iterate(eps, max_iter, opts.contact_loss, &mut f, &mut p_force)
-                    .map_err(fail)?,
-            };
-            for i in 0..nc_total {
-                d[i] = resp.d0[i]
-                    + (0..nc_total)
-                        .map(|j| resp.g[i * nc_total + j] * p_force[j])
-                        .sum::<f64>();
-            }
+        // (A rigid road without loss of contact never gets here: it has its own loop above.)
+        road.predict(step, t, &places, &mut resp)?;
+        let sys = ContactSystem::new(&lives, &offsets, &resp, &r, &rdot, &z_free, &zd_free, a[1]);
+        let fail = |message: String| HbrError::Simulation {
+            step,
+            time: t,
+            message,
+        };
+        iterations[step] = match opts.coupling {
+            Coupling::Monolithic => sys
+                .solve(opts.contact_loss, &mut f, &mut p_force)
+                .map_err(fail)?,
+            Coupling::Iterative { eps, max_iter } => sys
+                .iterate(eps, max_iter, opts.contact_loss, &mut f, &mut p_force)
+                .map_err(fail)?,
+        };
+        for i in 0..nc_total {
+            d[i] = resp.d0[i]
+                + (0..nc_total)
+                    .map(|j| resp.g[i * nc_total + j] * p_force[j])
+                    .sum::<f64>();
         }
         for (vi, live) in lives.iter_mut().enumerate() {
             let o = offsets[vi];
