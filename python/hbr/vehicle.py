@@ -425,10 +425,10 @@ class VehicleSystem:
         if forces is None:
             forces = self.static_state()[1]
         forces = np.asarray(forces, float)
-        count = np.ones(nc, int) if self.contact_tyres is None else np.asarray(self.contact_tyres, int)
         if self.contact_pressure == 0:
             zeros = np.zeros(nc)
             return {"length": zeros, "width": zeros, "count": np.ones(nc, int), "spacing": zeros}
+        count = np.ones(nc, int) if self.contact_tyres is None else np.asarray(self.contact_tyres, int)
         pressure = _positive("contact_pressure", self.contact_pressure)
         width = np.asarray(self.contact_tyre_width, float) if self.contact_tyre_width is not None else None
         if width is None or width.shape != (nc,) or not np.all(width > 0):

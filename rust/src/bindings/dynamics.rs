@@ -335,9 +335,7 @@ fn simulate_pass_py<'py>(
             .map_err(|_| PyValueError::new_err(format!("vehicles[{i}] must be a dict")))?;
         runs.push(vehicle_run(&d, &format!("vehicles[{i}]"))?);
     }
-    let tracks = profile_tracks.as_array();
-    let tracks: Vec<Vec<f64>> = tracks.rows().into_iter().map(|r| r.to_vec()).collect();
-    let profile = RoughnessProfile::new(profile_x0, profile_dx, tracks).map_err(super::to_py)?;
+    let profile = profile_of(profile_x0, profile_dx, &profile_tracks)?;
     let nm = Newmark::new(dt, beta, gamma).map_err(super::to_py)?;
     let coupling = match coupling {
         "monolithic" => Coupling::Monolithic,
@@ -414,6 +412,17 @@ fn simulate_pass_py<'py>(
     Ok((list, info))
 }
 
+/// The roughness profile from its start (m), spacing (m) and (tracks, samples) elevations (m).
+fn profile_of(x0: f64, dx: f64, tracks: &PyReadonlyArray2<'_, f64>) -> PyResult<RoughnessProfile> {
+    let rows = tracks
+        .as_array()
+        .rows()
+        .into_iter()
+        .map(|r| r.to_vec())
+        .collect();
+    RoughnessProfile::new(x0, dx, rows).map_err(super::to_py)
+}
+
 /// sample_profile(profile_x0, profile_dx, profile_tracks, tracks, x) -> (r, slope)
 ///
 /// The roughness r (m) and slope dr/dx under points x (m) on tracks `tracks`, exactly as the pass
@@ -428,13 +437,7 @@ fn sample_profile_py<'py>(
     tracks: Vec<usize>,
     x: Vec<f64>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-    let rows: Vec<Vec<f64>> = profile_tracks
-        .as_array()
-        .rows()
-        .into_iter()
-        .map(|r| r.to_vec())
-        .collect();
-    let profile = RoughnessProfile::new(profile_x0, profile_dx, rows).map_err(super::to_py)?;
+    let profile = profile_of(profile_x0, profile_dx, &profile_tracks)?;
     if tracks.len() != x.len() {
         return Err(PyValueError::new_err(format!(
             "sample_profile: {} tracks for {} points",
