@@ -2,7 +2,7 @@
 
 use crate::dynamics::newmark::Newmark;
 use crate::dynamics::profile::RoughnessProfile;
-use crate::dynamics::road::{ContactPlace, Footprint, RigidRoad, Road, RoadResponse};
+use crate::dynamics::road::{ContactPlace, Footprint, RigidRoad, Road, RoadResponse, Step};
 use crate::dynamics::vehicle::{Contact, VehicleModel};
 use crate::error::Result;
 
@@ -56,14 +56,8 @@ impl Road for UndeclaredRigidRoad {
     fn start(&mut self, _: &[ContactPlace], _: &[f64], _: &Newmark) -> Result<()> {
         Ok(())
     }
-    fn predict(
-        &mut self,
-        s: usize,
-        t: f64,
-        p: &[ContactPlace],
-        out: &mut RoadResponse,
-    ) -> Result<()> {
-        RigidRoad.predict(s, t, p, out)
+    fn predict(&mut self, at: Step, p: &[ContactPlace], out: &mut RoadResponse) -> Result<()> {
+        RigidRoad.predict(at, p, out)
     }
     fn commit(&mut self, _: &[ContactPlace], _: &[f64]) -> Result<()> {
         Ok(())

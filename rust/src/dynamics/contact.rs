@@ -188,7 +188,7 @@ mod tests {
     use crate::dynamics::newmark::Newmark;
     use crate::dynamics::pass::{simulate_pass, PassOptions};
     use crate::dynamics::profile::RoughnessProfile;
-    use crate::dynamics::road::{ContactPlace, RigidRoad, Road, RoadResponse};
+    use crate::dynamics::road::{ContactPlace, RigidRoad, Road, RoadResponse, Step};
     use crate::dynamics::vehicle::VehicleRun;
     use crate::error::Result;
     use crate::test_util::{quarter_car, sine_profile};
@@ -209,8 +209,7 @@ mod tests {
         }
         fn predict(
             &mut self,
-            _: usize,
-            _: f64,
+            _: Step,
             places: &[ContactPlace],
             out: &mut RoadResponse,
         ) -> Result<()> {

@@ -22,7 +22,7 @@ use faer::sparse::SparseColMat;
 use crate::dynamics::history_product::HistoryProduct;
 use crate::dynamics::newmark::{advance, at_rest, history_vectors, velocity, Newmark};
 use crate::dynamics::road::{
-    check_finite_state, check_initial_state, ContactPlace, Road, RoadResponse,
+    check_finite_state, check_initial_state, ContactPlace, Road, RoadResponse, Step,
 };
 use crate::error::{HbrError, Result};
 use crate::memory::Budget;
@@ -343,13 +343,8 @@ impl Road for LinearRoad {
         Ok(())
     }
 
-    fn predict(
-        &mut self,
-        step: usize,
-        t: f64,
-        places: &[ContactPlace],
-        out: &mut RoadResponse,
-    ) -> Result<()> {
+    fn predict(&mut self, at: Step, places: &[ContactPlace], out: &mut RoadResponse) -> Result<()> {
+        let (step, t) = (at.index, at.time);
         self.step = step;
         let a = self.consts;
         let n = self.n_dof();

@@ -13,7 +13,7 @@ use crate::dynamics::newmark::{advance, velocity, Newmark};
 use crate::dynamics::output::{PassOutput, VehicleOutput};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::rigid::{fault_step, first_off_profile, keep_earliest, rigid_run};
-use crate::dynamics::road::{ContactPlace, Footprint, Road, RoadResponse};
+use crate::dynamics::road::{ContactPlace, Footprint, Road, RoadResponse, Step};
 use crate::dynamics::vehicle::{VehicleRun, VehicleStepper};
 use crate::error::{HbrError, Result};
 use crate::memory::Budget;
@@ -406,7 +406,7 @@ pub fn simulate_pass(
             }
         }
         // (A rigid road without loss of contact never gets here: it has its own loop above.)
-        road.predict(step, t, &places, &mut resp)?;
+        road.predict(Step::new(step, t), &places, &mut resp)?;
         let sys = ContactSystem::new(
             lives
                 .iter()

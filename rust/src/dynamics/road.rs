@@ -90,6 +90,20 @@ pub(crate) fn check_finite_state(state: &[f64], what: &str, step: usize, dt: f64
     }
 }
 
+/// A step of the pass, as the road is told it: its index (0 is the start) and time t = index·dt (s),
+/// for the road's bookkeeping and its error messages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub index: usize,
+    pub time: f64,
+}
+
+impl Step {
+    pub fn new(index: usize, time: f64) -> Self {
+        Step { index, time }
+    }
+}
+
 /// The road's affine answer for one step (see the module docs).
 #[derive(Debug, Clone, Default)]
 pub struct RoadResponse {
@@ -128,14 +142,8 @@ pub trait Road: Send {
         out.fill(0.0);
         Ok(())
     }
-    /// The affine response for step `step` (time `t` = step·dt, s) at the contacts' new places.
-    fn predict(
-        &mut self,
-        step: usize,
-        t: f64,
-        places: &[ContactPlace],
-        out: &mut RoadResponse,
-    ) -> Result<()>;
+    /// The affine response for step `at` at the contacts' new places.
+    fn predict(&mut self, at: Step, places: &[ContactPlace], out: &mut RoadResponse) -> Result<()>;
     /// Accept the solved compressive contact forces (N) of this step and advance the road state.
     fn commit(&mut self, places: &[ContactPlace], forces: &[f64]) -> Result<()>;
 }
@@ -151,13 +159,7 @@ impl Road for RigidRoad {
     fn start(&mut self, _: &[ContactPlace], _: &[f64], _: &Newmark) -> Result<()> {
         Ok(())
     }
-    fn predict(
-        &mut self,
-        _: usize,
-        _: f64,
-        _: &[ContactPlace],
-        out: &mut RoadResponse,
-    ) -> Result<()> {
+    fn predict(&mut self, _: Step, _: &[ContactPlace], out: &mut RoadResponse) -> Result<()> {
         out.d0.fill(0.0);
         out.v0.fill(0.0);
         out.g.fill(0.0);

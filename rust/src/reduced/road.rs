@@ -17,7 +17,7 @@
 use std::sync::Arc;
 
 use crate::dynamics::newmark::{advance, at_rest, history_vectors, velocity, Newmark};
-use crate::dynamics::road::{check_initial_state, ContactPlace, Road, RoadResponse};
+use crate::dynamics::road::{check_initial_state, ContactPlace, Road, RoadResponse, Step};
 use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
@@ -234,19 +234,13 @@ impl Road for ReducedRoad {
         Ok(())
     }
 
-    fn predict(
-        &mut self,
-        step: usize,
-        t: f64,
-        places: &[ContactPlace],
-        out: &mut RoadResponse,
-    ) -> Result<()> {
+    fn predict(&mut self, at: Step, places: &[ContactPlace], out: &mut RoadResponse) -> Result<()> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { predict_avx2(self, step, t, places, out) };
+            return unsafe { predict_avx2(self, at, places, out) };
         }
-        self.predict_body(step, t, places, out)
+        self.predict_body(at, places, out)
     }
 
     fn commit(&mut self, _places: &[ContactPlace], forces: &[f64]) -> Result<()> {
@@ -265,12 +259,11 @@ impl Road for ReducedRoad {
 #[target_feature(enable = "avx2")]
 unsafe fn predict_avx2(
     road: &mut ReducedRoad,
-    step: usize,
-    t: f64,
+    at: Step,
     places: &[ContactPlace],
     out: &mut RoadResponse,
 ) -> Result<()> {
-    road.predict_body(step, t, places, out)
+    road.predict_body(at, places, out)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -283,11 +276,11 @@ impl ReducedRoad {
     #[inline(always)]
     fn predict_body(
         &mut self,
-        step: usize,
-        t: f64,
+        at: Step,
         places: &[ContactPlace],
         out: &mut RoadResponse,
     ) -> Result<()> {
+        let (step, t) = (at.index, at.time);
         self.step = step;
         let a = self.consts;
         let nb = self.q.len();
