@@ -38,14 +38,14 @@ fn main() {
     let z: Vec<f64> = (0..3000).map(|i| (i as f64 * 0.37).sin() * 1e-3).collect();
     let prof = RoughnessProfile::new(0.0, 0.05, vec![z.clone(), z]).unwrap();
     let nm = Newmark::average_acceleration(1e-3).unwrap();
-    let run = VehicleRun {
+    let runs = [VehicleRun {
         model,
         x0: 2.4,
         y0: 0.0,
         speed: 10.0,
         q0: vec![0.0; n],
         v0: vec![0.0; n],
-    };
+    }];
     let opts = PassOptions {
         n_steps: 10_000,
         ..Default::default()
@@ -53,14 +53,7 @@ fn main() {
     let mut best = f64::MAX;
     for _ in 0..30 {
         let t0 = Instant::now();
-        let out = simulate_pass(
-            std::slice::from_ref(&run),
-            &mut RigidRoad,
-            &prof,
-            &nm,
-            &opts,
-        )
-        .unwrap();
+        let out = simulate_pass(&runs, &mut RigidRoad, &prof, &nm, &opts).unwrap();
         best = best.min(t0.elapsed().as_secs_f64());
         std::hint::black_box(out);
     }

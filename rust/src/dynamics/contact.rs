@@ -188,10 +188,11 @@ mod tests {
     use crate::dynamics::newmark::Newmark;
     use crate::dynamics::pass::{simulate_pass, PassOptions};
     use crate::dynamics::profile::RoughnessProfile;
-    use crate::dynamics::road::{ContactPlace, RigidRoad, Road, RoadResponse, Step};
-    use crate::dynamics::vehicle::VehicleRun;
+    use crate::dynamics::road::{ContactPlace, Road, RoadResponse, Step};
     use crate::error::Result;
-    use crate::test_util::{quarter_car, sine_profile};
+    use crate::test_util::{
+        quarter_car, rigid_pass, run_from_rest, sine_profile, QuarterCar, LIGHT_CAR,
+    };
 
     /// A massless spring road, preloaded by the static loads (it deflects by (P − P_s)/k), under an
     /// undamped tyre is a softer tyre in series on a rigid road.
@@ -242,14 +243,7 @@ mod tests {
         let mk = |k: f64| {
             let mut m = quarter_car(0.0);
             m.contacts[0].k = k;
-            VehicleRun {
-                model: m,
-                x0: 10.0,
-                y0: 0.0,
-                speed: 15.0,
-                q0: vec![0.0; 2],
-                v0: vec![0.0; 2],
-            }
+            run_from_rest(m, 10.0, 0.0, 15.0)
         };
         let flex = simulate_pass(
             &[mk(kt)],
@@ -262,14 +256,7 @@ mod tests {
             &opts,
         )
         .unwrap();
-        let series = simulate_pass(
-            &[mk(kt * kr / (kt + kr))],
-            &mut RigidRoad,
-            &prof,
-            &nm,
-            &opts,
-        )
-        .unwrap();
+        let series = rigid_pass(&mk(kt * kr / (kt + kr)), &prof, &nm, &opts).unwrap();
         let (a, b) = (flex.vehicles[0].q(), series.vehicles[0].q());
         let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let err = a
@@ -301,26 +288,12 @@ mod tests {
             .collect();
         let prof = RoughnessProfile::new(0.0, dx, vec![z]).unwrap();
         let nm = Newmark::average_acceleration(2.5e-4).unwrap();
-        let run = VehicleRun {
-            model: quarter_car(100.0),
-            x0: 5.0,
-            y0: 0.0,
-            speed: 20.0,
-            q0: vec![0.0; 2],
-            v0: vec![0.0; 2],
-        };
+        let run = run_from_rest(quarter_car(100.0), 5.0, 0.0, 20.0);
         let base = PassOptions {
             n_steps: 8000,
             ..Default::default()
         };
-        let free = simulate_pass(
-            std::slice::from_ref(&run),
-            &mut RigidRoad,
-            &prof,
-            &nm,
-            &base,
-        )
-        .unwrap();
+        let free = rigid_pass(&run, &prof, &nm, &base).unwrap();
         assert!(
             free.vehicles[0].contact_force().iter().any(|&p| p < 0.0),
             "without contact loss the tyre pulls"
@@ -329,14 +302,7 @@ mod tests {
             contact_loss: true,
             ..base
         };
-        let out = simulate_pass(
-            std::slice::from_ref(&run),
-            &mut RigidRoad,
-            &prof,
-            &nm,
-            &opts,
-        )
-        .unwrap();
+        let out = rigid_pass(&run, &prof, &nm, &opts).unwrap();
         let v = &out.vehicles[0];
         assert!(v.contact_force().iter().all(|&p| p >= 0.0));
         let lifted: Vec<usize> = (0..out.n_samples)
@@ -348,8 +314,8 @@ mod tests {
             lifted.len()
         );
         // In flight the wheel obeys its equation without the tyre: mu·a = ks(zs − zu) + cs(ż_s − ż_u) − P_s.
-        let (ms, mu, ks, cs) = (400.0, 40.0, 2.0e4, 1.5e3);
-        let ps = (ms + mu) * 9.81;
+        let QuarterCar { mu, ks, cs, .. } = LIGHT_CAR;
+        let ps = LIGHT_CAR.weight();
         for &s in lifted.iter().filter(|&&s| s > 0) {
             let (zs, zu) = (v.q()[2 * s], v.q()[2 * s + 1]);
             let (vs, vu) = (v.v()[2 * s], v.v()[2 * s + 1]);

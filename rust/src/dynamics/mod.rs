@@ -5,6 +5,7 @@
 //! * [`vehicle`] — a vehicle as plain matrices plus contact points, and its per-step update.
 //! * [`road`] — what a road must answer each step, and the rigid road.
 //! * [`linear_road`] — a flexible road from sparse M, C, K and its surface (the FE pavement, reduced roads).
+//! * [`snapshots`] — a flexible road's displacement field kept every k-th step.
 //! * [`history`] — zeroed history buffers (huge-page backed on Linux when large).
 //! * [`history_product`] — the flexible road's Newmark history term M·xm + C·xc.
 //! * [`batch`] — many rigid-road runs of one vehicle in lockstep (a campaign's inner loop).
@@ -24,15 +25,17 @@ pub mod pass;
 pub mod profile;
 mod rigid;
 pub mod road;
+pub mod snapshots;
 pub mod vehicle;
 
 pub use crate::fe::surface::{footprint_weights, Surface};
 pub use batch::{simulate_batch, BatchOptions, BatchOutput, BatchRun, Record};
 pub use history::HistoryBuffer;
-pub use linear_road::{LinearRoad, Snapshots};
+pub use linear_road::LinearRoad;
 pub use newmark::Newmark;
 pub use output::{PassOutput, VehicleOutput, VEHICLE_HISTORIES};
 pub use pass::{simulate_pass, Coupling, PassOptions};
 pub use profile::RoughnessProfile;
-pub use road::{ContactPlace, Footprint, RigidRoad, Road, RoadResponse};
+pub use road::{ContactPlace, Footprint, RigidRoad, Road, RoadResponse, Step};
+pub use snapshots::Snapshots;
 pub use vehicle::{Contact, VehicleModel, VehicleRun};

@@ -399,6 +399,7 @@ pub fn face_area_jacobian<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_util::voigt_strain;
 
     fn distorted<const N: usize>() -> [[f64; 3]; N] {
         // A skewed, non-affine hexahedron (corners perturbed; hex20 mid-edge nodes at edge midpoints).
@@ -422,6 +423,14 @@ mod tests {
             }
         }
         x
+    }
+
+    /// The element's volume (m³): det J by a high-order rule (exact for these polynomial maps).
+    fn volume<const N: usize>(x: &[[f64; 3]; N]) -> f64 {
+        gauss_3d(4)
+            .into_iter()
+            .map(|(p, w)| w * gradients::<N>(x, &shape::<N>(p).1).1)
+            .sum()
     }
 
     fn mat() -> Material {
@@ -501,14 +510,7 @@ mod tests {
             let (n, i) = (r / 3, r % 3);
             (0..3).map(|j| a[i][j] * x[n][j]).sum::<f64>() + 1e-3
         });
-        let eps = [
-            a[0][0],
-            a[1][1],
-            a[2][2],
-            a[1][2] + a[2][1],
-            a[0][2] + a[2][0],
-            a[0][1] + a[1][0],
-        ];
+        let eps = voigt_strain(&a);
         for p in [[0.3, -0.7, 0.1], [-1.0, 1.0, -1.0], [0.9, 0.2, -0.4]] {
             let (_, e, _) = recover::<N, D>(&x, &ue, &mat(), p);
             for c in 0..6 {
@@ -524,11 +526,7 @@ mod tests {
         let k = stiffness::<N, D>(&x, &mat(), &rf).unwrap();
         let energy = (ue.transpose() * k * ue)[0];
         let ev = SVector::<f64, 6>::from_row_slice(&eps);
-        let mut vol = 0.0;
-        for (p, w) in gauss_3d(4) {
-            let (_, dn) = shape::<N>(p);
-            vol += w * gradients::<N>(&x, &dn).1;
-        }
+        let vol = volume(&x);
         let want = (ev.transpose() * mat().d_matrix() * ev)[0] * vol;
         assert!((energy - want).abs() < 1e-10 * want, "{energy} vs {want}");
     }
@@ -549,12 +547,7 @@ mod tests {
         let x = distorted::<N>();
         let rf = Reference::<N>::new(order);
         let m = mass::<N, D>(&x, 2000.0, &rf);
-        // volume by quadrature of det J with a high-order rule (exact for these polynomial maps)
-        let mut vol = 0.0;
-        for (p, w) in gauss_3d(4) {
-            let (_, dn) = shape::<N>(p);
-            vol += w * gradients::<N>(&x, &dn).1;
-        }
+        let vol = volume(&x);
         let total: f64 = m.iter().sum::<f64>() / 3.0;
         assert!(
             (total - 2000.0 * vol).abs() / (2000.0 * vol) < 1e-12,

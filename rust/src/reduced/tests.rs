@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::road::Footprint;
-use crate::dynamics::vehicle::{Contact, VehicleModel, VehicleRun};
+use crate::dynamics::vehicle::VehicleRun;
 use crate::dynamics::{simulate_pass, Coupling, PassOptions, PassOutput};
 use crate::dynamics::{LinearRoad, Newmark, Road};
 use crate::fe::{rayleigh_coefficients, ElementKind, FeModel, Material, ModelSpec};
@@ -12,6 +12,7 @@ use crate::reduced::{
     build_basis, BasisOptions, ReducedBasis, ReducedDamping, ReducedRoad, WheelPath,
 };
 use crate::sparse::{Ordering, SparseCholesky};
+use crate::test_util::{run_from_rest, QuarterCar};
 
 fn lines(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect()
@@ -60,30 +61,15 @@ const FOOTPRINT: Footprint = Footprint {
 
 /// A quarter car (3.35 t on one tyre) on lateral position `y`.
 fn quarter_car(y: f64, x0: f64, speed: f64) -> VehicleRun {
-    let (ms, mu, ks, cs) = (3000.0, 350.0, 3.0e5, 1.0e4);
-    VehicleRun {
-        model: VehicleModel {
-            n: 2,
-            m: vec![ms, 0.0, 0.0, mu],
-            c: vec![cs, -cs, -cs, cs],
-            k: vec![ks, -ks, -ks, ks],
-            contacts: vec![Contact {
-                dof: 1,
-                k: 1.2e6,
-                c: 500.0,
-                x: 0.0,
-                y: 0.0,
-                track: 0,
-                static_force: (ms + mu) * 9.81,
-                footprint: FOOTPRINT,
-            }],
-        },
-        x0,
-        y0: y,
-        speed,
-        q0: vec![0.0; 2],
-        v0: vec![0.0; 2],
-    }
+    let car = QuarterCar {
+        ms: 3000.0,
+        mu: 350.0,
+        ks: 3.0e5,
+        cs: 1.0e4,
+        kt: 1.2e6,
+        ct: 500.0,
+    };
+    run_from_rest(car.model(car.weight(), FOOTPRINT), x0, y, speed)
 }
 
 fn profile() -> RoughnessProfile {

@@ -2,6 +2,7 @@
 //! memory refusal.
 
 use super::*;
+use crate::test_util::voigt_strain;
 use faer::sparse::SparseColMat;
 
 fn lines(a: f64, b: f64, n: usize) -> Vec<f64> {
@@ -94,14 +95,7 @@ fn patch_test(kind: ElementKind) {
         let tot: f64 = model.dof_map().iter().map(|d| f[d[i]]).sum();
         assert!(tot.abs() < 1e-10 * scale);
     }
-    let eps_exact = [
-        a[0][0],
-        a[1][1],
-        a[2][2],
-        a[1][2] + a[2][1],
-        a[0][2] + a[2][0],
-        a[0][1] + a[1][0],
-    ];
+    let eps_exact = voigt_strain(&a);
     let pts = [[0.3, 0.2, -1.9], [1.7, 1.1, -0.1], [1.0, 0.6, -0.4]];
     for r in model.evaluate(&u, &pts, &[None, None, None]).unwrap() {
         for c in 0..6 {
