@@ -85,9 +85,17 @@ pub fn history_vectors(
     xc: &mut [f64],
 ) {
     for i in 0..q.len() {
-        xm[i] = a[0] * q[i] + a[2] * v[i] + a[3] * acc[i];
-        xc[i] = a[1] * q[i] + a[4] * v[i] + a[5] * acc[i];
+        (xm[i], xc[i]) = history_terms(a, q[i], v[i], acc[i]);
     }
+}
+
+/// [`history_vectors`] of one DOF (state `q`, `v`, `acc`): (xm, xc).
+#[inline(always)]
+pub fn history_terms(a: &[f64; 8], q: f64, v: f64, acc: f64) -> (f64, f64) {
+    (
+        a[0] * q + a[2] * v + a[3] * acc,
+        a[1] * q + a[4] * v + a[5] * acc,
+    )
 }
 
 /// Put a state at rest: displacement `initial` (zero when None), velocity and acceleration zero.

@@ -158,7 +158,7 @@ impl SolvePlan {
         let forward = |(t, xs): &mut (&[usize; 4], &mut [f64])| -> Vec<f64> {
             let mut acc = vec![0.0; n_top];
             for s in t[0]..t[1] {
-                forward_supernode(sym, values, s, xs, t[2], &mut acc, top_col);
+                Supernode::new(sym, values, s).forward(xs, t[2], &mut acc, top_col);
             }
             acc
         };
@@ -175,15 +175,15 @@ impl SolvePlan {
         let ns = sym.n_supernodes();
         let mut empty: [f64; 0] = [];
         for s in self.top_sn..ns {
-            forward_supernode(sym, values, s, top, top_col, &mut empty, n);
+            Supernode::new(sym, values, s).forward(top, top_col, &mut empty, n);
         }
         for s in (self.top_sn..ns).rev() {
-            backward_supernode(sym, values, s, top, top_col, &[], n);
+            Supernode::new(sym, values, s).backward(top, top_col, &[], n);
         }
         let top: &[f64] = top;
         let backward = |(t, xs): &mut (&[usize; 4], &mut [f64])| {
             for s in (t[0]..t[1]).rev() {
-                backward_supernode(sym, values, s, xs, t[2], top, top_col);
+                Supernode::new(sym, values, s).backward(xs, t[2], top, top_col);
             }
         };
         if parallel {
@@ -194,95 +194,94 @@ impl SolvePlan {
     }
 }
 
-/// Values of supernode `s` (column-major, `ncols + pattern` rows) and its pattern.
-#[inline]
-fn block<'a>(
-    sym: &'a SymbolicSupernodalCholesky<usize>,
-    values: &'a [f64],
-    s: usize,
-) -> (usize, usize, &'a [usize], &'a [f64]) {
-    let c0 = sym.supernode_begin()[s];
-    let ncols = sym.supernode_end()[s] - c0;
-    let pattern = sym.supernode(s).pattern();
-    let cp = sym.col_ptr_for_val();
-    (c0, ncols, pattern, &values[cp[s]..cp[s + 1]])
+/// Supernode `s` of the factor: its first column, its columns' count, the rows of its pattern below
+/// them, and its values split into the dense diagonal block L_ss and the rows below it L_rs.
+struct Supernode<'a> {
+    c0: usize,
+    ncols: usize,
+    pattern: &'a [usize],
+    diag: MatRef<'a, f64>,
+    below: MatRef<'a, f64>,
 }
 
-/// `y_s = L_ss⁻¹ x_s`, then `x_r -= L_rs y_s` for the rows `r` of the pattern: rows below `top_col`
-/// are in `xs` (offset `off`), rows from `top_col` on are accumulated into `acc`. Dense kernels: faer's
-/// (SIMD-dispatched), sequential.
-#[inline]
-fn forward_supernode(
-    sym: &SymbolicSupernodalCholesky<usize>,
-    values: &[f64],
-    s: usize,
-    xs: &mut [f64],
-    off: usize,
-    acc: &mut [f64],
-    top_col: usize,
-) {
-    let (c0, ncols, pattern, l) = block(sym, values, s);
-    let nrows = ncols + pattern.len();
-    let npat = pattern.len();
-    let ls = MatRef::from_column_major_slice(l, nrows, ncols);
-    let (diag, below) = ls.split_at_row(ncols);
-    let mut t = vec![0.0; npat];
-    {
-        let mut y =
-            MatMut::from_column_major_slice_mut(&mut xs[c0 - off..c0 - off + ncols], ncols, 1);
-        solve_lower_triangular_in_place(diag, y.rb_mut(), Par::Seq);
-        if npat > 0 {
-            let tm = MatMut::from_column_major_slice_mut(&mut t, npat, 1);
-            matmul(tm, Accum::Replace, below, y.rb(), 1.0, Par::Seq);
+impl<'a> Supernode<'a> {
+    #[inline]
+    fn new(sym: &'a SymbolicSupernodalCholesky<usize>, values: &'a [f64], s: usize) -> Self {
+        let c0 = sym.supernode_begin()[s];
+        let ncols = sym.supernode_end()[s] - c0;
+        let pattern = sym.supernode(s).pattern();
+        let cp = sym.col_ptr_for_val();
+        let l = &values[cp[s]..cp[s + 1]];
+        let ls = MatRef::from_column_major_slice(l, ncols + pattern.len(), ncols);
+        let (diag, below) = ls.split_at_row(ncols);
+        Supernode {
+            c0,
+            ncols,
+            pattern,
+            diag,
+            below,
         }
     }
-    for (&r, &tv) in pattern.iter().zip(&t) {
-        if r < top_col {
-            xs[r - off] -= tv;
-        } else {
-            acc[r - top_col] += tv;
-        }
-    }
-}
 
-/// `x_s = L_ssᵀ⁻¹ (x_s − L_rsᵀ x_r)`: rows below `top_col` read from `xs` (offset `off`), rows from
-/// `top_col` on from `top`.
-#[inline]
-fn backward_supernode(
-    sym: &SymbolicSupernodalCholesky<usize>,
-    values: &[f64],
-    s: usize,
-    xs: &mut [f64],
-    off: usize,
-    top: &[f64],
-    top_col: usize,
-) {
-    let (c0, ncols, pattern, l) = block(sym, values, s);
-    let nrows = ncols + pattern.len();
-    let npat = pattern.len();
-    let ls = MatRef::from_column_major_slice(l, nrows, ncols);
-    let (diag, below) = ls.split_at_row(ncols);
-    let xp: Vec<f64> = pattern
-        .iter()
-        .map(|&r| {
-            if r < top_col {
-                xs[r - off]
-            } else {
-                top[r - top_col]
+    /// The supernode's own rows of `xs` (whose first entry is row `off`), as a column.
+    #[inline]
+    fn own_rows<'x>(&self, xs: &'x mut [f64], off: usize) -> MatMut<'x, f64> {
+        let rows = &mut xs[self.c0 - off..self.c0 - off + self.ncols];
+        MatMut::from_column_major_slice_mut(rows, self.ncols, 1)
+    }
+
+    /// `y_s = L_ss⁻¹ x_s`, then `x_r -= L_rs y_s` for the rows `r` of the pattern: rows below `top_col`
+    /// are in `xs` (offset `off`), rows from `top_col` on are accumulated into `acc`. Dense kernels:
+    /// faer's (SIMD-dispatched), sequential.
+    #[inline]
+    fn forward(&self, xs: &mut [f64], off: usize, acc: &mut [f64], top_col: usize) {
+        let npat = self.pattern.len();
+        let mut t = vec![0.0; npat];
+        {
+            let mut y = self.own_rows(xs, off);
+            solve_lower_triangular_in_place(self.diag, y.rb_mut(), Par::Seq);
+            if npat > 0 {
+                let tm = MatMut::from_column_major_slice_mut(&mut t, npat, 1);
+                matmul(tm, Accum::Replace, self.below, y.rb(), 1.0, Par::Seq);
             }
-        })
-        .collect();
-    let mut y = MatMut::from_column_major_slice_mut(&mut xs[c0 - off..c0 - off + ncols], ncols, 1);
-    if npat > 0 {
-        let xpm = MatRef::from_column_major_slice(&xp, npat, 1);
-        matmul(
-            y.rb_mut(),
-            Accum::Add,
-            below.transpose(),
-            xpm,
-            -1.0,
-            Par::Seq,
-        );
+        }
+        for (&r, &tv) in self.pattern.iter().zip(&t) {
+            if r < top_col {
+                xs[r - off] -= tv;
+            } else {
+                acc[r - top_col] += tv;
+            }
+        }
     }
-    solve_upper_triangular_in_place(diag.transpose(), y, Par::Seq);
+
+    /// `x_s = L_ssᵀ⁻¹ (x_s − L_rsᵀ x_r)`: rows below `top_col` read from `xs` (offset `off`), rows from
+    /// `top_col` on from `top`.
+    #[inline]
+    fn backward(&self, xs: &mut [f64], off: usize, top: &[f64], top_col: usize) {
+        let npat = self.pattern.len();
+        let xp: Vec<f64> = self
+            .pattern
+            .iter()
+            .map(|&r| {
+                if r < top_col {
+                    xs[r - off]
+                } else {
+                    top[r - top_col]
+                }
+            })
+            .collect();
+        let mut y = self.own_rows(xs, off);
+        if npat > 0 {
+            let xpm = MatRef::from_column_major_slice(&xp, npat, 1);
+            matmul(
+                y.rb_mut(),
+                Accum::Add,
+                self.below.transpose(),
+                xpm,
+                -1.0,
+                Par::Seq,
+            );
+        }
+        solve_upper_triangular_in_place(self.diag.transpose(), y, Par::Seq);
+    }
 }
