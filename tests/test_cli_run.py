@@ -4,12 +4,15 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hbr.cli import main
 from hbr.scenario import Scenario
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def _run(capsys, *argv):
@@ -166,6 +169,29 @@ def test_a_profile_run_says_profile_not_class(tmp_path, capsys):
     assert summary["road_class"] is None and summary["scenario"]["profile_file"] == str(tmp_path / "p.csv")
 
 
+def test_cli_run_writes_summary(tmp_path, capsys):
+    assert main(["run", "--out", str(tmp_path), "--no-plots", "--speed", "54", "--road-class", "C"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["road_model"] == "rigid"
+    assert summary["speed_kmh"] == 54
+    names = [p["name"] for p in summary["passengers"]]
+    assert names == ["front", "middle", "rear"]
+    for p in summary["passengers"]:
+        assert set(p["a_w"]) == {"paper", "iso2631"}
+        assert 0.0 <= p["annoyance_rate"]["paper"] <= 1.0
+        assert p["vdv"] > 0 and p["crest_factor"] > 1
+        assert {"x", "y"} <= set(p["seat"])
+    assert main(["run", "--out", str(tmp_path), "--road-class", "Q"]) == 2
+    assert "road_class" in capsys.readouterr().err
+
+
+def test_cli_run_with_plots(tmp_path):
+    assert main(["run", str(EXAMPLES / "paper_case.toml"), "--out", str(tmp_path)]) == 0
+    for name in ("summary.json", "time_histories.png", "spectra.png", "comfort.png", "result.npz"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert not (tmp_path / "pavement.png").exists()  # rigid road: no pavement figure
+
+
 def test_vehicle_modes_label_over_damped_modes(capsys):
     code, out, _ = _run(capsys, "vehicle", "--modes")
     assert code == 0
@@ -179,3 +205,4 @@ def test_vehicle_modes_label_over_damped_modes(capsys):
     modes = json.loads(out)["modes"]
     assert [m["over_damped"] for m in modes] == [m["damping_ratio"] > 1.0 for m in modes]
     assert any(m["over_damped"] for m in modes)
+    assert any(m["label"] == "bounce" for m in modes)

@@ -1,13 +1,16 @@
-"""Scenario validation: every field checked at construction with the shared vocabulary."""
+"""Scenario: every field checked at construction with the shared vocabulary; scenario files."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hbr.scenario import PassengerSpec, Scenario
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def test_numpy_scalars_and_seed_sequences_are_valid():
@@ -94,3 +97,42 @@ def test_repr_names_only_what_differs_from_the_paper_case():
     )
     two = Scenario(passengers=(PassengerSpec("a", 1.0), PassengerSpec("b", -1.0)))
     assert repr(two) == "Scenario(passengers=['a', 'b'])"
+
+
+def test_example_scenario_file_parses():
+    sc = Scenario.from_toml(EXAMPLES / "paper_case.toml")
+    assert sc == Scenario()
+
+
+def test_scenario_from_toml_overrides(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(
+        '[road]\nclass = "C"\nseed = 7\n[vehicle]\nload = "no-load"\nspeed_kmh = 54\ntyre_contact = "point"\n'
+        '[[passengers]]\nrow = "rear"\n[[passengers]]\nname = "me"\nx = 1.0\ny = 0.45\n'
+    )
+    sc = Scenario.from_toml(f)
+    assert (sc.road_class, sc.seed, sc.load, sc.speed_kmh) == ("C", 7, "no-load", 54)
+    assert sc.bus().contact_pressure == 0.0 and Scenario().bus().contact_pressure > 0
+    assert [p.name for p in sc.passengers] == ["rear", "me"]
+    f.write_text('[road]\nclas = "C"\n')
+    with pytest.raises(ValueError, match="unknown key 'clas' in \\[road\\]"):
+        Scenario.from_toml(f)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"speed_kmh": 0.0}, "speed_kmh"),
+        ({"speed_kmh": -10.0}, "speed_kmh"),
+        ({"road_class": "Z"}, "road_class"),
+        ({"road_model": "elastic"}, "road_model"),
+        ({"reduced_tol": -1.0}, "reduced_tol"),
+        ({"dt": 0.0}, "dt"),
+        ({"coupling": "loose"}, "coupling"),
+        ({"distance": -1.0}, "distance"),
+        ({"tyre_contact": "area"}, "tyre_contact"),
+    ],
+)
+def test_bad_choices_and_numbers_name_the_field(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Scenario(**kwargs)

@@ -1,0 +1,110 @@
+"""Naming a pass's outputs: one vehicle's histories from the core as a :class:`hbr.result.Result` (SI
+units), its passengers' seat and body accelerations and the flexible road's entry of ``Result.info``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hbr.errors import SimulationError
+from hbr.result import Result
+from hbr.scenario import Scenario
+from hbr.simulation.placement import _Placement
+from hbr.vehicle import VehicleSystem
+
+
+def _passenger_histories(system: VehicleSystem, a: np.ndarray):
+    """Per passenger: seat-surface accelerations (vertical m/s², roll and pitch rad/s²), the human body's
+    (its centre of mass and the two upper masses, m/s²) and the seat position in the body frame (m)."""
+    seats, humans, positions = {}, {}, {}
+    for name, (seat, person, i1, i2) in system.passengers.items():
+        row = system.seat_rows[name]
+        seat_a = a @ row
+        seats[name] = {"z": seat_a, "roll": a[:, 2].copy(), "pitch": a[:, 1].copy()}
+        com = (person.m0 * seat_a + person.m1 * a[:, i1] + person.m2 * a[:, i2]) / person.mass
+        humans[name] = {"z": com, "z1": a[:, i1].copy(), "z2": a[:, i2].copy()}
+        positions[name] = {"x": seat.x, "y": seat.y}
+    return seats, humans, positions
+
+
+def _road_info(sc: Scenario, road, core_info, d0) -> tuple[str, dict[str, object]] | None:
+    """The flexible road's entry of ``Result.info``, by key ("reduced_road" / "fe_road"); None on the
+    rigid road."""
+    if road is None:
+        return None
+    if road.core_kind == "reduced":
+        rep = road.report
+        return "reduced_road", {
+            "mesh": sc.mesh,
+            "element": sc.element,
+            "friction": sc.friction,
+            "lane": sc.lane,
+            "reduced_tol": sc.reduced_tol,
+            "n_basis": road.n_basis,
+            "n_dof": int(rep["n_dof"]),
+            "estimate": float(rep["estimate"]),
+            "estimates": [float(v) for v in rep["estimates"]],
+            "block_sizes": [int(v) for v in rep["block_sizes"]],
+            "static_error": float(rep["static_error"]),
+            "build_s": float(rep["build_s"]),
+            "memory_bytes": int(rep["stored_bytes"]),
+            "build_peak_bytes": int(rep["peak_bytes"]),
+            "source": rep["source"],
+            "cache": road.cache,
+            "pass_s": float(core_info["pass_s"]),
+            "static_deflection_under_wheels_m": [float(v) for v in d0],
+        }
+    return "fe_road", {
+        "mesh": sc.mesh,
+        "element": sc.element,
+        "n_dof": int(road.model.n_free),
+        "nnz_l": int(core_info["nnz_l"]),
+        "factor_s": float(core_info["factor_s"]),
+        "n_solves": int(core_info["n_solves"]),
+        "friction": sc.friction,
+        "lane": sc.lane,
+        "static_deflection_under_wheels_m": [float(v) for v in d0],
+    }
+
+
+def _result(sc: Scenario, system: VehicleSystem, out, core_info, place: _Placement, road, d0) -> Result:
+    """Name one vehicle's histories of a pass (``d0``: the static deflection under its contacts, m)."""
+    profile = place.profile
+    seats, humans, positions = _passenger_histories(system, out["a"])
+    info: dict[str, object] = {
+        "profile": {"method": profile.method, "seed": profile.seed, "dx": profile.dx},
+        "evaluated_distance_m": place.distance,
+        "iterations": {
+            "mean": float(np.mean(core_info["iterations"][1:])),
+            "max": int(np.max(core_info["iterations"])),
+        },
+    }
+    pavement: dict[str, np.ndarray] = {}
+    road_info = _road_info(sc, road, core_info, d0)
+    if road_info is not None:
+        info[road_info[0]] = road_info[1]
+        hist = core_info["road_history"]
+        pavement = {name: hist[:, i].copy() for i, name in enumerate(road.record_names)}
+    res = Result(
+        scenario=sc.to_dict(),
+        t=np.arange(place.n_steps + 1) * sc.dt,
+        dof_names=list(system.dof_names),
+        q=out["q"],
+        v=out["v"],
+        a=out["a"],
+        contact_names=list(system.contact_names),
+        contact_force=out["contact_force"],
+        road_deflection=out["road_deflection"],
+        roughness=out["roughness"],
+        contact_x=out["contact_x"],
+        seats=seats,
+        humans=humans,
+        seat_positions=positions,
+        eval_start=int(round(sc.lead_in / sc.speed / sc.dt)),
+        info=info,
+        pavement=pavement,
+    )
+    try:  # the core refuses NaN while stepping; this is the last line of defence for what is returned
+        res.validate()
+    except ValueError as exc:
+        raise SimulationError(f"the pass produced an invalid result: {exc}") from None
+    return res

@@ -1,0 +1,93 @@
+"""simulate_batch: many passes at once, entry by entry what simulate returns, bit for bit, or the error it
+raises; the core's lockstep batch returns a failing run as the error simulate_pass raises."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hbr
+from hbr.scenario import Scenario
+from hbr.simulation import simulate, simulate_batch
+
+
+def _same_pass(got, want):
+    for key in ("q", "v", "a", "contact_force", "roughness", "contact_x", "road_deflection", "t"):
+        assert np.array_equal(getattr(got, key), getattr(want, key)), key
+    assert got.info == want.info and got.eval_start == want.eval_start
+    for who in want.seats:
+        for k in want.seats[who]:
+            assert np.array_equal(got.seats[who][k], want.seats[who][k])
+            assert np.array_equal(got.humans[who]["z"], want.humans[who]["z"])
+
+
+def test_simulate_batch_equals_simulate_run_by_run():
+    base = Scenario(distance=12.0, lead_in=1.0)
+    system = base.bus().system()
+    # Different seeds, speeds (so lengths) and classes in lockstep; one run that simulate refuses (dt
+    # too coarse for the wheel hop), one with loss of contact (the general loop, run by itself) and one
+    # with another system object (its own batch).
+    scenarios = [
+        base.with_overrides(seed=s, speed_kmh=30 + 4 * s, road_class="BCD"[s % 3]) for s in range(10)
+    ]
+    scenarios += [base.with_overrides(dt=0.05), base.with_overrides(contact_loss=True, road_class="E")]
+    systems = [system] * len(scenarios)
+    systems[3] = base.bus().system()
+    want = []
+    for sc, sy in zip(scenarios, systems, strict=True):
+        try:
+            want.append(simulate(sc, system=sy))
+        except ValueError as exc:
+            want.append(exc)
+    assert isinstance(want[10], ValueError)
+    assert want[11].info["iterations"]["max"] > 0  # the contact solve ran
+    for threads in (1, 2):
+        got = simulate_batch(scenarios, systems=systems, threads=threads)
+        for g, w in zip(got, want, strict=True):
+            if isinstance(w, Exception):
+                assert type(g) is type(w) and str(g) == str(w)
+            else:
+                _same_pass(g, w)
+        assert got[0].metrics() == want[0].metrics()
+
+
+def test_core_batch_returns_a_failing_run_as_the_error_simulate_pass_raises():
+    from hbr import _core
+
+    system = Scenario().bus().system()
+    prof = hbr.roughness.iso8608("C", length=120.0, dx=0.05, seed=2)
+    x0 = -float(np.min(system.contact_x))
+    core = system.core_dict(x0=x0, speed=10.0)
+    tracks = np.ascontiguousarray(prof.z)
+    profiles = [(0.0, prof.dx, tracks)]
+    # 5 s at 10 m/s stays on the 120 m profile; 12 s do not.
+    runs = [
+        {
+            "x0": x0,
+            "y0": 0.0,
+            "speed": 10.0,
+            "q0": np.zeros(system.n),
+            "v0": np.zeros(system.n),
+            "n_steps": n,
+            "profile": 0,
+        }
+        for n in (5000, 12000)
+    ]
+    ok, failed = _core.simulate_batch(core, profiles, runs, 1e-3, 0.25, 0.5)
+    (want,), _ = _core.simulate_pass([core], 0.0, prof.dx, tracks, 1e-3, 0.25, 0.5, 5000)
+    assert all(np.array_equal(ok[k], want[k]) for k in want)
+    with pytest.raises(hbr.SimulationError) as raised:
+        _core.simulate_pass([core], 0.0, prof.dx, tracks, 1e-3, 0.25, 0.5, 12000)
+    assert isinstance(failed, hbr.SimulationError) and str(failed) == str(raised.value)
+    assert "outside the roughness profile" in str(failed)
+    with pytest.raises(ValueError, match=r"runs\[0\].profile = 1: there are 1 profiles"):
+        _core.simulate_batch(core, profiles, [{**runs[0], "profile": 1}], 1e-3, 0.25, 0.5)
+
+
+def test_simulate_batch_refuses_bad_arguments():
+    base = Scenario(distance=12.0, lead_in=1.0)
+    system = base.bus().system()
+    with pytest.raises(ValueError, match="threads must be an integer >= 1"):
+        simulate_batch([base], threads=0)
+    with pytest.raises(ValueError, match="systems has 2 entries for 1 scenarios"):
+        simulate_batch([base], systems=[system, system])
