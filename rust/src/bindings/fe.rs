@@ -214,23 +214,14 @@ impl PyFeModel {
                 ca.ncols()
             )));
         }
-        let mut patches = Vec::new();
-        for r in ra.rows() {
-            patches.push(Patch::Rect {
-                x: r[0],
-                y: r[1],
-                hx: r[2],
-                hy: r[3],
-                q: r[4],
-            });
+        let mut patches = Vec::with_capacity(ra.nrows() + ca.nrows());
+        for row in ra.rows() {
+            let [x, y, hx, hy, q] = [0, 1, 2, 3, 4].map(|i| row[i]);
+            patches.push(Patch::Rect { x, y, hx, hy, q });
         }
-        for r in ca.rows() {
-            patches.push(Patch::Circle {
-                x: r[0],
-                y: r[1],
-                r: r[2],
-                q: r[3],
-            });
+        for row in ca.rows() {
+            let [x, y, r, q] = [0, 1, 2, 3].map(|i| row[i]);
+            patches.push(Patch::Circle { x, y, r, q });
         }
         let f = py
             .detach(|| self.inner.pressure_load(&patches))

@@ -62,17 +62,18 @@ pub(super) struct Live {
     pub(super) out: VehicleOutput,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Vehicle `vi`'s contacts at step `at`: their road heights `r` (m) and rates `rdot` (m/s), and their
+/// places appended to `places`; a contact off the profile is an error.
 pub(super) fn sample_contacts(
     live: &Live,
     vi: usize,
-    t: f64,
-    step: usize,
+    at: Step,
     profile: &RoughnessProfile,
     r: &mut [f64],
     rdot: &mut [f64],
     places: &mut Vec<ContactPlace>,
 ) -> Result<()> {
+    let (step, t) = (at.index, at.time);
     for j in 0..live.stepper.nc {
         let x = live.x0 + live.speed * t + live.dir * live.cx[j];
         let y = live.y0 + live.dir * live.cy[j];
@@ -266,8 +267,7 @@ pub(super) fn start_at_rest(
         sample_contacts(
             live,
             vi,
-            0.0,
-            0,
+            Step::new(0, 0.0),
             profile,
             &mut r[o..o + nc],
             &mut rdot[o..o + nc],
@@ -384,8 +384,7 @@ pub fn simulate_pass(
             sample_contacts(
                 live,
                 vi,
-                t,
-                step,
+                Step::new(step, t),
                 profile,
                 &mut r[o..o + nc],
                 &mut rdot[o..o + nc],
