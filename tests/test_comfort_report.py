@@ -281,7 +281,7 @@ def test_no_thread_is_started_unless_asked(signals, monkeypatch):
     import scipy.fft
 
     import hbr.comfort.frequency_weighting as fw
-    import hbr.comfort.report as report
+    import hbr.comfort.jobs as jobs
 
     def refuse(*args, **kwargs):
         raise AssertionError("a thread pool was started")
@@ -297,7 +297,7 @@ def test_no_thread_is_started_unless_asked(signals, monkeypatch):
         workers_seen.append(workers)
         return real_irfft(*args, workers=workers, **kwargs)
 
-    for module in (fw, report):
+    for module in (fw, jobs):
         monkeypatch.setattr(module, "ThreadPoolExecutor", refuse)
     monkeypatch.setattr(concurrent.futures, "ThreadPoolExecutor", refuse)
     monkeypatch.setattr(fw.sfft, "rfft", rfft)

@@ -5,7 +5,8 @@ guidance and Annex D motion sickness. SI units: m/s² (translation), rad/s² (ro
 Modules: ``frequency_weighting`` (W(f), exact weighting of sampled signals), ``metrics`` (a_w, running
 r.m.s., MTVV, VDV, crest factor), ``methods`` (factor sets, total value, the "paper" and "iso2631"
 methods), ``annex_c`` (reactions), ``annoyance`` (annoyance rate, δ inference, lognormal fit),
-``health`` (Annex B, Annex D), ``report`` (:func:`evaluate`), ``passenger_rows`` (one flat row of scalars per
+``health`` (Annex B, Annex D), ``report`` (:func:`evaluate`), ``jobs`` (weighting and measuring an
+evaluation's signals: the reference and the fast path), ``passenger_rows`` (one flat row of scalars per
 passenger: :func:`passenger_metrics`, :func:`metric_rows`). See docs/comfort.md.
 """
 

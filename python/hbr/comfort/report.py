@@ -17,7 +17,6 @@ signal duration).
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,19 +25,11 @@ from hbr import _validate as check
 from hbr.comfort._checks import check_duration, check_fs, check_signal
 from hbr.comfort.annex_c import reactions
 from hbr.comfort.annoyance import DELTA, _check_delta, annoyance_rate
-from hbr.comfort.frequency_weighting import apply_weighting, apply_weightings
 from hbr.comfort.health import MSDV_MIN_DURATION, HealthAssessment, MotionSickness, a8, health_assessment
 from hbr.comfort.health import motion_sickness as _motion_sickness
+from hbr.comfort.jobs import run_exact, run_fast
 from hbr.comfort.methods import AXES, Method, get_method
-from hbr.comfort.metrics import (
-    CREST_FACTOR_LIMIT,
-    ROW_STACK_MAX,
-    RUNNING_METHODS,
-    SignalMetrics,
-    _check_tau,
-    _metrics_of_weighted,
-    _metrics_of_weighted_rows,
-)
+from hbr.comfort.metrics import CREST_FACTOR_LIMIT, RUNNING_METHODS, SignalMetrics, _check_tau
 
 __all__ = ["ComfortReport", "MethodResult", "PassengerReport", "evaluate"]
 
@@ -321,7 +312,7 @@ def evaluate(
                     jobs[(name, ax, "Wd" if ax != "z" else "Wk")] = None
         if ms_choice[name][0] and "z" in sig:
             jobs[(name, "z", "Wf")] = None
-    run = _run_exact if exact else _run_fast
+    run = run_exact if exact else run_fast
     done = run(list(jobs), prepared, fs, tau, running, threads)
 
     def total(name: str, m: Method) -> float:
@@ -412,70 +403,3 @@ def _motion_sickness_choice(asked: object, duration: float) -> tuple[bool, str]:
             f"{MSDV_MIN_DURATION:g} s that resolve Wf (0.1-0.5 Hz)"
         )
     return True, "computed as asked"
-
-
-Job = tuple[str, str, "str | None"]
-
-
-def _run_exact(
-    jobs: list[Job], prepared: dict[str, dict[str, np.ndarray]], fs: float, tau: float, running: str,
-    threads: int,
-) -> dict[Job, SignalMetrics | np.ndarray]:  # fmt: skip
-    """The reference: every job weighted on its own by overlap-save and measured on its own."""
-
-    def run(key: Job) -> SignalMetrics | np.ndarray:
-        name, ax, w = key
-        x = prepared[name][ax]
-        y = x if w is None else apply_weighting(x, fs, w)
-        if w == "Wf":
-            return y
-        return _metrics_of_weighted(y, fs, w, tau, running)
-
-    if threads == 1:
-        return {key: run(key) for key in jobs}
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        return dict(zip(jobs, pool.map(run, jobs), strict=True))
-
-
-def _run_fast(
-    jobs: list[Job], prepared: dict[str, dict[str, np.ndarray]], fs: float, tau: float, running: str,
-    threads: int,
-) -> dict[Job, SignalMetrics | np.ndarray]:  # fmt: skip
-    """The same results: identical signals (a bus's roll and pitch are every passenger's) weighted once,
-    signals of one length that need the same weightings stacked, each stack weighted from one FFT per row
-    and measured row-vectorised."""
-    unique: list[np.ndarray] = []
-    by_fingerprint: dict[tuple[int, float, float, float], list[int]] = {}
-    uid: dict[tuple[str, str], int] = {}
-    needs: dict[int, set[str | None]] = {}
-    for name, ax, w in jobs:
-        if (name, ax) not in uid:
-            x = prepared[name][ax]
-            fp = (x.size, float(x[0]), float(x[x.size // 2]), float(x[-1]))
-            same = [u for u in by_fingerprint.get(fp, []) if np.array_equal(unique[u], x)]
-            if same:
-                uid[(name, ax)] = same[0]
-            else:
-                uid[(name, ax)] = len(unique)
-                by_fingerprint.setdefault(fp, []).append(len(unique))
-                unique.append(x)
-        needs.setdefault(uid[(name, ax)], set()).add(w)
-    groups: dict[tuple[int, frozenset[str | None]], list[int]] = {}
-    for u, ws in needs.items():
-        groups.setdefault((unique[u].size, frozenset(ws)), []).append(u)
-    results: dict[tuple[int, str | None], SignalMetrics | np.ndarray] = {}
-    for (n, ws), uids in groups.items():
-        names = sorted(w for w in ws if w is not None)
-        # Long rows one at a time (no stacked copies of hour-long records), short ones stacked.
-        for batch in [uids] if n <= ROW_STACK_MAX else [[u] for u in uids]:
-            x = np.stack([unique[u] for u in batch]) if len(batch) > 1 else unique[batch[0]][None, :]
-            weighted: dict[str | None, np.ndarray] = {None: x}
-            if names:
-                weighted.update(apply_weightings(x, fs, names, threads=threads))
-            for w in ws:
-                if w == "Wf":
-                    rows: list[SignalMetrics | np.ndarray] = list(weighted[w])
-                else:
-                    rows = list(_metrics_of_weighted_rows(weighted[w], fs, w, tau, running))
-                results.update(((u, w), r) for u, r in zip(batch, rows, strict=True))
-    return {(name, ax, w): results[(uid[(name, ax)], w)] for name, ax, w in jobs}
