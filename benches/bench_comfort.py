@@ -3,14 +3,11 @@ and one hour of a 6-axis seat signal at 1 kHz."""
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
 
 import hbr
 import hbr.comfort as c
-from _common import median_time
+from _common import median_time, timings
 
 FS = 1000.0
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -22,24 +19,13 @@ def _signals(duration_s: float) -> dict[str, dict[str, np.ndarray]]:
     return {"seat": {ax: 0.3 * rng.standard_normal(n) for ax in AXES}}
 
 
-def _times(fn, repeats: int) -> dict[str, float]:
-    """Median, min and max wall time (s) of ``fn()`` over ``repeats`` runs after one warm-up."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return {"median": statistics.median(times), "min": min(times), "max": max(times)}
-
-
 def comfort_pass_3pax(quick: bool) -> dict[str, object]:
     result = hbr.simulate(hbr.Scenario())
     repeats = 20 if quick else 100
-    fast = _times(result.summary, repeats)
-    rows = _times(result.metrics, repeats)
-    exact = _times(lambda: result.summary(exact=True), max(3, repeats // 10))
-    sickness = _times(lambda: result.summary(motion_sickness=True), max(3, repeats // 5))
+    fast = timings(result.summary, repeats)
+    rows = timings(result.metrics, repeats)
+    exact = timings(lambda: result.summary(exact=True), max(3, repeats // 10))
+    sickness = timings(lambda: result.summary(motion_sickness=True), max(3, repeats // 5))
     return {
         "value": fast["median"],
         "unit": "s",
@@ -59,9 +45,9 @@ def comfort_pass_3pax(quick: bool) -> dict[str, object]:
 def comfort_over_dynamics(quick: bool) -> dict[str, object]:
     repeats = 10 if quick else 40
     sc = hbr.Scenario()
-    sim = _times(lambda: hbr.simulate(sc), repeats)
+    sim = timings(lambda: hbr.simulate(sc), repeats)
     result = hbr.simulate(sc)
-    rep = _times(result.summary, repeats)
+    rep = timings(result.summary, repeats)
     return {
         "value": rep["median"] / sim["median"],
         "unit": "ratio",

@@ -84,13 +84,26 @@ def _replace(camp, **changes):
     return replace(camp, **{k: v for k, v in changes.items() if v is not None})
 
 
-def _guarded(verb: str, out: str, call) -> int | object:
-    """Run ``call()``; a campaign stopped by its errors or by Ctrl-C ends with a message, not a traceback
-    (what is stored stays stored)."""
+def _engine(args) -> dict[str, object]:
+    """The engine keywords of run and resume, from the options :func:`_engine_args` adds."""
+    return {
+        "engine": "dask" if args.scheduler else args.engine,
+        "workers": args.workers,
+        "scheduler": args.scheduler,
+        "progress": args.progress,
+    }
+
+
+def _guarded(verb: str, out: str, call) -> int:
+    """Run ``call()`` (a campaign run or resume) and say how far the campaign is and how long it took;
+    a campaign stopped by its errors or by Ctrl-C ends with a message, not a traceback (what is stored
+    stays stored). Exit code 0 when every run is stored, 1 when some are missing or it stopped, 130 on
+    Ctrl-C."""
     from hbr.campaign import CampaignError, status
 
+    t0 = time.perf_counter()
     try:
-        return call()
+        st = call()
     except CampaignError as exc:
         print(f"hbr campaign {verb}: stopped: {exc}", file=sys.stderr)
         return 1
@@ -104,9 +117,6 @@ def _guarded(verb: str, out: str, call) -> int | object:
             file=sys.stderr,
         )
         return 130
-
-
-def _done(st, t0: float, verb: str) -> int:
     print(f"hbr campaign {verb}: {st.text()} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0 if st.missing == 0 else 1
 
@@ -115,48 +125,21 @@ def run(args) -> int:
     from hbr.campaign import run as run_campaign
 
     camp = _campaign(args)
-    t0 = time.perf_counter()
-    engine = "dask" if args.scheduler else args.engine
+    how = _engine(args)
     print(
         f"hbr campaign run: {camp.runs} runs, master seed {camp.seed}, road model {camp.base.road_model!r}, "
         f"varying {', '.join(camp.vary) or 'the roughness only'}"
         + (", with traffic" if camp.traffic is not None else "")
-        + f"; engine {engine}, {args.workers} worker(s) -> {args.out}",
+        + f"; engine {how['engine']}, {args.workers} worker(s) -> {args.out}",
         file=sys.stderr,
     )
-    st = _guarded(
-        "run",
-        args.out,
-        lambda: run_campaign(
-            camp,
-            args.out,
-            engine=engine,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=args.progress,
-        ),
-    )
-    return st if isinstance(st, int) else _done(st, t0, "run")
+    return _guarded("run", args.out, lambda: run_campaign(camp, args.out, **how))
 
 
 def resume(args) -> int:
     from hbr.campaign import resume as resume_campaign
 
-    t0 = time.perf_counter()
-    engine = "dask" if args.scheduler else args.engine
-    st = _guarded(
-        "resume",
-        args.out,
-        lambda: resume_campaign(
-            args.out,
-            runs=args.runs,
-            engine=engine,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=args.progress,
-        ),
-    )
-    return st if isinstance(st, int) else _done(st, t0, "resume")
+    return _guarded("resume", args.out, lambda: resume_campaign(args.out, runs=args.runs, **_engine(args)))
 
 
 def status(args) -> int:

@@ -36,22 +36,25 @@ def add_parser(subparsers) -> None:
     g.set_defaults(func=_generate)
 
     c = sub.add_parser("classify", help="ISO 8608 class of a profile file (PSD fit)")
-    c.add_argument("path", help="profile CSV")
-    c.add_argument("--dx", type=float, default=None, help="resample to this spacing (m) if x is irregular")
+    _profile_file_args(c)
     c.add_argument("--json", action="store_true", help="print the result as JSON")
     c.set_defaults(func=_classify)
 
     pl = sub.add_parser("plot", help="plot a profile file and its PSD against the class bands (PNG)")
-    pl.add_argument("path", help="profile CSV")
-    pl.add_argument("--dx", type=float, default=None, help="resample to this spacing (m) if x is irregular")
+    _profile_file_args(pl)
     pl.add_argument("--out", required=True, help="image file to write (.png, .pdf, .svg)")
     pl.set_defaults(func=_plot)
 
     i = sub.add_parser("iri", help="International Roughness Index of a profile file (m/km)")
-    i.add_argument("path", help="profile CSV")
-    i.add_argument("--dx", type=float, default=None, help="resample to this spacing (m) if x is irregular")
+    _profile_file_args(i)
     i.add_argument("--json", action="store_true", help="print the result as JSON")
     i.set_defaults(func=_iri)
+
+
+def _profile_file_args(p) -> None:
+    """The profile file a subcommand reads and the spacing it is resampled to."""
+    p.add_argument("path", help="profile CSV")
+    p.add_argument("--dx", type=float, default=None, help="resample to this spacing (m) if x is irregular")
 
 
 def _generate(args: argparse.Namespace) -> int:

@@ -77,13 +77,10 @@ def vdv(a: object, fs: float, name: str | None = "Wk") -> float:
 
 
 def _check_tau(tau: object) -> float:
-    try:
-        t = float(tau)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"tau must be an integration time in s (> 0), got {tau!r}") from None
-    if not np.isfinite(t) or t <= 0:
-        raise ValueError(f"tau must be a finite integration time > 0 s (ISO 2631-1: 1 s), got {tau!r}")
-    return t
+    """The running r.m.s. integration time τ (s), > 0."""
+    return check.number(
+        "tau", tau, "s", lo=0.0, lo_open=True, what="a finite integration time > 0 s (ISO 2631-1: 1 s)"
+    )
 
 
 def _running_mean_square(x2: np.ndarray, fs: float, tau: float, method: str) -> np.ndarray:
@@ -128,13 +125,22 @@ def running_rms(
             name,
             tau if isinstance(tau, str) else method,
         )
+    x, fs, tau, method = _one_history(a, fs, name, tau, ("method", method), "a running r.m.s.")
+    return np.sqrt(_running_mean_square(x * x, fs, tau, method))
+
+
+def _one_history(
+    a: object, fs: float, name: str | None, tau: object, running: tuple[str, object], purpose: str
+) -> tuple[np.ndarray, float, float, str]:
+    """``a`` weighted with ``name``, checked to be one time history of at least one integration time τ
+    (s); ``running``: (argument name, value) of the running r.m.s. integration. (x, fs, tau, running)."""
     tau = _check_tau(tau)
-    method = check.choice("method", method, RUNNING_METHODS)
+    method = check.choice(running[0], running[1], RUNNING_METHODS)
     x, fs = _weighted(a, fs, name)
     if x.ndim != 1:
         raise ValueError(f"a must be one time history (1-D), got shape {x.shape}")
-    check_duration(x.size, fs, tau, "a", "(one integration time tau of signal for a running r.m.s.)")
-    return np.sqrt(_running_mean_square(x * x, fs, tau, method))
+    check_duration(x.size, fs, tau, "a", f"(one integration time tau of signal for {purpose})")
+    return x, fs, tau, method
 
 
 def mtvv(a: object, fs: float, name: str | None = "Wk", tau: float = 1.0, method: str = "linear") -> float:
@@ -200,12 +206,7 @@ def signal_metrics(
     a: object, fs: float, name: str | None, tau: float = 1.0, running: str = "linear"
 ) -> SignalMetrics:
     """Weight ``a`` once (``name=None``: no weighting) and compute every metric from it."""
-    tau = _check_tau(tau)
-    running = check.choice("running", running, RUNNING_METHODS)
-    x, fs = _weighted(a, fs, name)
-    if x.ndim != 1:
-        raise ValueError(f"a must be one time history (1-D), got shape {x.shape}")
-    check_duration(x.size, fs, tau, "a", "(one integration time tau of signal for MTVV)")
+    x, fs, tau, running = _one_history(a, fs, name, tau, ("running", running), "MTVV")
     return _metrics_of_weighted(x, fs, name, tau, running)
 
 
