@@ -104,6 +104,9 @@ def test_metrics_bad_input():
         c.running_rms(np.ones(2000), FS, method="boxcar")
     with pytest.raises(ValueError, match="tau must be"):
         c.mtvv(np.ones(2000), FS, None, tau=0.0)
+    for tau, shown in (("1", r"'1' \(str\)"), (True, r"True \(bool\)")):  # numbers only, as elsewhere
+        with pytest.raises(ValueError, match=rf"^tau must be a finite integration time > 0 s .*got {shown}"):
+            c.signal_metrics(np.ones(2000), FS, None, tau=tau)
     with pytest.raises(ValueError, match="at least 2 are needed"):
         c.vdv(np.ones(1), FS, None)
     with pytest.raises(ValueError, match="0 sample"):
