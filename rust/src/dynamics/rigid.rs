@@ -1,13 +1,25 @@
 //! The rigid road's own loop: vehicles on an undeformable road do not interact, so each runs its whole
 //! pass alone, one product per step (no contact solve), and faults are reported as the general loop
 //! stepping all vehicles together would meet them.
+//!
+//! The loop goes in chunks of [`CHUNK`] steps: first the road under the contacts for the whole chunk
+//! (positions, roughness and the road input f, written straight into the histories: they do not depend
+//! on the state), then the steps, each one product q₁ = [P | S]·[q; q̇; q̈; f], Newmark's update, the
+//! divergence check and the records, in a kernel compiled for the step matrix's padded size (no bounds
+//! checks, AVX2 where the CPU has it). The arithmetic is the general loop's, in the same order: the
+//! results are bit for bit those of [`VehicleStepper::step_displacement`] and [`advance`].
 
 use std::sync::atomic::Ordering;
 
 use crate::dynamics::newmark::{advance, Newmark};
 use crate::dynamics::pass::{diverged, off_profile, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
+use crate::dynamics::vehicle::VehicleStepper;
 use crate::error::{HbrError, Result};
+
+/// Steps of a chunk: the road input of a chunk is sampled before its steps, and a cancel flag or a
+/// progress counter is polled between chunks (chunks start at multiples of CHUNK).
+pub(super) const CHUNK: usize = 1024;
 
 /// The step at which a simulation fault happened (0 for other errors).
 pub(super) fn fault_step(e: &HbrError) -> usize {
@@ -49,9 +61,8 @@ pub(super) fn first_off_profile(
 }
 
 /// One vehicle's pass on a rigid road, steps 1..=`run_to` (sample 0 already recorded; the contacts'
-/// paths checked against the profile by [`first_off_profile`]): each step samples the roughness under
-/// the contacts, forms the road input f = k∘r + c∘ṙ, and takes the Newmark step as one product
-/// q₁ = [P | S]·[q; q̇; q̈; f]. Returns the divergence fault, if any; Err only when cancelled.
+/// paths checked against the profile by [`first_off_profile`]), chunk by chunk: [`road_input`] for the
+/// chunk, then [`steps`]. Returns the divergence fault, if any; Err only when cancelled.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn rigid_run(
     live: &mut Live,
@@ -71,58 +82,239 @@ pub(super) fn rigid_run(
     // x = [q; q̇; q̈; f]: the state and this step's road input, the operand of the step product.
     let mut x = vec![0.0; m3 + nc];
     x[..m3].copy_from_slice(&live.state);
-    let mut q1 = vec![0.0; n];
-    let mut rough = vec![0.0; nc];
-    let st = &live.stepper;
-    let out = live.out.histories_mut();
-    for step in 1..=run_to {
-        if step % 1024 == 0 {
+    let mut first = 1;
+    while first <= run_to {
+        if first % CHUNK == 0 {
             if let Some(c) = &opts.cancel {
                 if c.load(Ordering::Relaxed) {
                     return Err(HbrError::Simulation {
-                        step,
-                        time: step as f64 * dt,
+                        step: first,
+                        time: first as f64 * dt,
                         message: "cancelled".into(),
                     });
                 }
             }
             if let Some(p) = &opts.progress {
-                p.store((vi * n_steps + step) / n_vehicles, Ordering::Relaxed);
+                p.store((vi * n_steps + first) / n_vehicles, Ordering::Relaxed);
             }
         }
-        let t = step as f64 * dt;
-        for j in 0..nc {
-            let xc = live.x0 + live.speed * t + live.dir * live.cx[j];
-            // Checked above: the contact is on the profile.
-            let (r, slope) = profile.sample(live.track[j], xc).unwrap_or((0.0, 0.0));
-            rough[j] = r;
-            x[m3 + j] = st.k[j] * r + st.c[j] * (slope * live.speed);
-            out.contact_x[step * nc + j] = xc;
+        let last = ((first / CHUNK + 1) * CHUNK - 1).min(run_to);
+        let (cn, cc) = (first * n..(last + 1) * n, first * nc..(last + 1) * nc);
+        let out = live.out.histories_mut();
+        // The road input goes into the contact forces' slots; the steps replace it by the forces.
+        road_input(
+            &ContactPath {
+                x0: live.x0,
+                speed: live.speed,
+                dir: live.dir,
+                cx: &live.cx,
+                track: &live.track,
+            },
+            &live.stepper,
+            profile,
+            dt,
+            first,
+            &mut out.contact_x[cc.clone()],
+            &mut out.roughness[cc.clone()],
+            &mut out.contact_force[cc.clone()],
+        );
+        let rows = StepRows {
+            q: &mut out.q[cn.clone()],
+            v: &mut out.v[cn.clone()],
+            a: &mut out.a[cn],
+            force: &mut out.contact_force[cc],
+        };
+        if let Some(k) = steps(&live.stepper, &a, limit, &mut x, rows) {
+            let step = first + k;
+            let (q, v) = x.split_at(n);
+            return Ok(Some(diverged(
+                vi,
+                step,
+                step as f64 * dt,
+                q,
+                &v[..n],
+                limit,
+            )));
         }
-        st.step_displacement(&x, &mut q1);
+        first = last + 1;
+    }
+    live.state.copy_from_slice(&x[..m3]);
+    Ok(None)
+}
+
+/// Where a vehicle's contacts are at time t: x = x0 + speed·t + dir·cx[j] (m), on track `track[j]`.
+pub(super) struct ContactPath<'a> {
+    pub(super) x0: f64,
+    pub(super) speed: f64,
+    pub(super) dir: f64,
+    pub(super) cx: &'a [f64],
+    pub(super) track: &'a [usize],
+}
+
+/// The road under the contacts at steps `first`, `first` + 1, ... (one row of nc values per step in
+/// each output): the contact positions x (m), the roughness r (m) and the road input
+/// f = k∘r + c∘ṙ (N) with ṙ = r′·speed — the general loop's expressions, in its order. Points off the
+/// profile read as a smooth road (the callers stop before them: [`first_off_profile`]).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(super) fn road_input(
+    path: &ContactPath,
+    st: &VehicleStepper,
+    profile: &RoughnessProfile,
+    dt: f64,
+    first: usize,
+    xs: &mut [f64],
+    rs: &mut [f64],
+    fs: &mut [f64],
+) {
+    let nc = st.nc;
+    let rows = xs
+        .chunks_exact_mut(nc)
+        .zip(rs.chunks_exact_mut(nc))
+        .zip(fs.chunks_exact_mut(nc));
+    for (s, ((xr, rr), fr)) in rows.enumerate() {
+        let t = (first + s) as f64 * dt;
+        for j in 0..nc {
+            let xc = path.x0 + path.speed * t + path.dir * path.cx[j];
+            let (r, slope) = profile.sample(path.track[j], xc).unwrap_or((0.0, 0.0));
+            xr[j] = xc;
+            rr[j] = r;
+            fr[j] = st.k[j] * r + st.c[j] * (slope * path.speed);
+        }
+    }
+}
+
+/// The history rows of a run of steps (row-major, one row per step): q, q̇, q̈ (n each) and, per
+/// contact, the road input f on entry, replaced by the tyre force (N) on exit.
+struct StepRows<'a> {
+    q: &'a mut [f64],
+    v: &'a mut [f64],
+    a: &'a mut [f64],
+    force: &'a mut [f64],
+}
+
+/// Take the steps of `rows` from the state x = [q; q̇; q̈; ·] (updated in place): each step one product
+/// q₁ = [P | S]·[q; q̇; q̈; f], Newmark's update of every DOF, the divergence check (|q| ≤ limit, q and q̇
+/// finite) and the records. Returns the index of the row that diverged (its state left in x).
+fn steps(
+    st: &VehicleStepper,
+    a: &[f64; 8],
+    limit: f64,
+    x: &mut [f64],
+    rows: StepRows,
+) -> Option<usize> {
+    macro_rules! fixed {
+        ($($ld:literal)*) => {
+            match st.step_matrix().0 {
+                $($ld => return steps_fixed::<$ld>(st, a, limit, x, rows),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(4 8 12 16 20 24 28 32 36 40 44 48 52 56 60 64);
+    steps_body::<0>(st, a, limit, x, rows)
+}
+
+#[inline]
+fn steps_fixed<const LD: usize>(
+    st: &VehicleStepper,
+    a: &[f64; 8],
+    limit: f64,
+    x: &mut [f64],
+    rows: StepRows,
+) -> Option<usize> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { steps_avx2::<LD>(st, a, limit, x, rows) };
+    }
+    steps_body::<LD>(st, a, limit, x, rows)
+}
+
+/// The steps compiled for AVX2 (4 doubles a lane). No FMA contraction: separate multiply and add, the
+/// roundings of the baseline.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn steps_avx2<const LD: usize>(
+    st: &VehicleStepper,
+    a: &[f64; 8],
+    limit: f64,
+    x: &mut [f64],
+    rows: StepRows,
+) -> Option<usize> {
+    steps_body::<LD>(st, a, limit, x, rows)
+}
+
+/// [`steps`] for a step matrix of leading dimension LD (0: any, through
+/// [`VehicleStepper::step_displacement`]).
+#[inline(always)]
+fn steps_body<const LD: usize>(
+    st: &VehicleStepper,
+    a: &[f64; 8],
+    limit: f64,
+    x: &mut [f64],
+    rows: StepRows,
+) -> Option<usize> {
+    let (n, nc) = (st.n, st.nc);
+    let (ld, ps) = st.step_matrix();
+    let mut q1 = vec![0.0; ld];
+    let per_step = rows
+        .q
+        .chunks_exact_mut(n)
+        .zip(rows.v.chunks_exact_mut(n))
+        .zip(rows.a.chunks_exact_mut(n))
+        .zip(rows.force.chunks_exact_mut(nc));
+    for (s, (((qo, vo), ao), po)) in per_step.enumerate() {
+        x[3 * n..].copy_from_slice(po);
+        if LD == 0 {
+            st.step_displacement(x, &mut q1);
+        } else {
+            product::<LD>(ps, x, &mut q1);
+        }
         let (q, rest) = x.split_at_mut(n);
         let (v, rest) = rest.split_at_mut(n);
         let (acc, f) = rest.split_at_mut(n);
         let mut ok = true;
-        for i in 0..n {
-            (v[i], acc[i]) = advance(&a, q1[i], q[i], v[i], acc[i]);
-            q[i] = q1[i];
+        let dofs = q
+            .iter_mut()
+            .zip(v.iter_mut())
+            .zip(acc.iter_mut())
+            .zip(&q1[..n])
+            .zip(qo.iter_mut().zip(vo.iter_mut()).zip(ao.iter_mut()));
+        for ((((q, v), acc), &q1), ((qo, vo), ao)) in dofs {
+            let (v1, a1) = advance(a, q1, *q, *v, *acc);
+            (*q, *v, *acc) = (q1, v1, a1);
+            (*qo, *vo, *ao) = (q1, v1, a1);
             // NaN fails both comparisons.
-            ok &= q1[i].abs() <= limit && q1[i].abs() < f64::INFINITY && v[i].abs() < f64::INFINITY;
+            ok &= q1.abs() <= limit && q1.abs() < f64::INFINITY && v1.abs() < f64::INFINITY;
         }
         if !ok {
-            return Ok(Some(diverged(vi, step, t, q, v, limit)));
+            return Some(s);
         }
-        out.q[step * n..(step + 1) * n].copy_from_slice(q);
-        out.v[step * n..(step + 1) * n].copy_from_slice(v);
-        out.a[step * n..(step + 1) * n].copy_from_slice(acc);
-        for j in 0..nc {
-            out.contact_force[step * nc + j] = st.tyre_force(j, f[j], q, v);
-            out.roughness[step * nc + j] = rough[j];
+        for (j, p) in po.iter_mut().enumerate() {
+            *p = st.tyre_force(j, f[j], q, v);
         }
     }
-    live.state.copy_from_slice(&x[..m3]);
-    Ok(None)
+    None
+}
+
+/// q₁ = [P | S]·x for a column-major `ps` of leading dimension LD (zero rows below n): summed column
+/// by column from 0 with a separate multiply and add (no FMA contraction), then added to 0 — the order
+/// and roundings of [`VehicleStepper::step_displacement`], so the two agree bit for bit. The sums of
+/// the rows are SIMD lanes: the product runs at the multiply-add throughput (one running sum per row
+/// is not the limit: splitting it in three measured slower).
+#[inline(always)]
+pub(super) fn product<const LD: usize>(ps: &[f64], x: &[f64], q1: &mut [f64]) {
+    let mut acc = [0.0f64; LD];
+    for (col, &xk) in ps.chunks_exact(LD).zip(x) {
+        let col: &[f64; LD] = col.try_into().expect("chunks_exact yields LD values");
+        for i in 0..LD {
+            acc[i] += col[i] * xk;
+        }
+    }
+    for (o, v) in q1.iter_mut().zip(&acc) {
+        *o = 0.0 + v;
+    }
 }
 
 #[cfg(test)]
@@ -181,6 +373,80 @@ mod tests {
                     .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
                 assert!(e <= tol, "{name}: fast and general paths differ by {e}");
             }
+        }
+    }
+
+    /// The fixed-size step kernels (SIMD, no bounds checks) give the generic kernel's steps bit for
+    /// bit — records, state and the divergence row — for a 2-DOF and a 9-DOF vehicle (ld 4 and 12).
+    #[test]
+    fn fixed_step_kernels_equal_the_generic_one() {
+        let mut next = crate::test_util::uniform(7);
+        for n in [2usize, 9] {
+            let mut model = quarter_car(120.0);
+            if n > 2 {
+                // A chain of n masses, the tyre on the last one.
+                let (mut m, mut k, mut c) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+                for i in 0..n {
+                    m[i * n + i] = 50.0 + 10.0 * i as f64;
+                    k[i * n + i] = 4e4;
+                    c[i * n + i] = 300.0;
+                    if i > 0 {
+                        k[i * n + i - 1] = -2e4;
+                        k[(i - 1) * n + i] = -2e4;
+                    }
+                }
+                model.contacts[0].dof = n - 1;
+                (model.n, model.m, model.k, model.c) = (n, m, k, c);
+            }
+            let nm = Newmark::average_acceleration(1e-3).unwrap();
+            let st = VehicleStepper::new(&model, &nm, "v").unwrap();
+            let nc = st.nc;
+            let steps_n = 300;
+            let f: Vec<f64> = (0..steps_n * nc).map(|_| 50.0 * next()).collect();
+            let x0: Vec<f64> = (0..3 * n + nc).map(|_| 1e-3 * next()).collect();
+            let run = |generic: bool, limit: f64| {
+                let (mut q, mut v, mut a) = (
+                    vec![0.0; steps_n * n],
+                    vec![0.0; steps_n * n],
+                    vec![0.0; steps_n * n],
+                );
+                let mut force = f.clone();
+                let mut x = x0.clone();
+                let rows = StepRows {
+                    q: &mut q,
+                    v: &mut v,
+                    a: &mut a,
+                    force: &mut force,
+                };
+                let consts = nm.constants();
+                let bad = if generic {
+                    steps_body::<0>(&st, &consts, limit, &mut x, rows)
+                } else {
+                    steps(&st, &consts, limit, &mut x, rows)
+                };
+                let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                (bad, bits(&q), bits(&v), bits(&a), bits(&force), bits(&x))
+            };
+            let (fixed, generic) = (run(false, 1e3), run(true, 1e3));
+            assert!(fixed.0.is_none());
+            assert!(fixed.1.iter().any(|&b| b != 0));
+            assert_eq!(fixed, generic, "n = {n}");
+            // A limit the response exceeds: both stop at the same row.
+            let peak = f64::from_bits(
+                *fixed
+                    .1
+                    .iter()
+                    .max_by(|a, b| {
+                        f64::from_bits(**a)
+                            .abs()
+                            .total_cmp(&f64::from_bits(**b).abs())
+                    })
+                    .unwrap(),
+            )
+            .abs();
+            let (fixed, generic) = (run(false, 0.5 * peak), run(true, 0.5 * peak));
+            assert!(fixed.0.is_some());
+            assert_eq!(fixed, generic, "n = {n}, diverging");
         }
     }
 
