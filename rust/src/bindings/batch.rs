@@ -6,10 +6,13 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use super::dynamics::{histories, profile_of, run_watched, HistoryOwner};
+use std::sync::Arc;
+
+use super::dynamics::{histories, profile_of, run_watched};
 use super::vehicle_input::vehicle_run;
 use crate::dynamics::{
-    simulate_batch, BatchOptions, BatchOutput, BatchRun, Newmark, PassOptions, Record,
+    simulate_batch, BatchOptions, BatchOutput, BatchRun, HistoryBuffer, Newmark, PassOptions,
+    Record,
 };
 
 fn field<'py, T: FromPyObjectOwned<'py>>(
@@ -115,13 +118,16 @@ fn simulate_batch_py<'py>(
             Ok(BatchOutput::Accelerations {
                 n_dof,
                 n_samples,
-                a,
+                slab,
+                start,
             }) => {
-                let owner = Bound::new(py, HistoryOwner { buf: a })?;
-                let view = ArrayView2::from_shape((n_samples, n_dof), owner.get().buf.as_slice())
+                let owner = Bound::new(py, SlabOwner { slab })?;
+                let values = &owner.get().slab.as_slice()[start..start + n_samples * n_dof];
+                let view = ArrayView2::from_shape((n_samples, n_dof), values)
                     .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 // SAFETY: the buffer lives in `owner`, the array's base object, which outlives it; the
-                // buffer never moves or reallocates.
+                // buffer never moves or reallocates, and no one writes to it any more (the other runs
+                // of its block view other ranges of it).
                 let arr = unsafe { PyArray2::borrow_from_array(&view, owner.clone().into_any()) };
                 let d = PyDict::new(py);
                 d.set_item("a", arr)?;
@@ -131,6 +137,13 @@ fn simulate_batch_py<'py>(
         }
     }
     Ok(list)
+}
+
+/// Shares the accelerations buffer of a lockstep block; each run's "a" array is a view of its range
+/// (the arrays' base object; not a module attribute).
+#[pyclass(name = "BatchSlab", module = "hbr._core", frozen)]
+struct SlabOwner {
+    slab: Arc<HistoryBuffer>,
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

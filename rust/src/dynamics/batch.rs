@@ -14,19 +14,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use crate::dynamics::history::HistoryBuffer;
-use crate::dynamics::newmark::{advance, Newmark};
+use crate::dynamics::newmark::Newmark;
 use crate::dynamics::output::VehicleOutput;
-use crate::dynamics::pass::{diverged, new_lives, simulate_pass, start_at_rest, Live, PassOptions};
+use crate::dynamics::pass::{simulate_pass, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
-use crate::dynamics::rigid::first_off_profile;
 use crate::dynamics::road::RigidRoad;
 use crate::dynamics::vehicle::{VehicleModel, VehicleRun};
 use crate::error::{HbrError, Result};
 use crate::memory::Budget;
 
-/// Runs stepped together: a block's state is (3n + nc) rows of LANES values (8 doubles: two AVX2
-/// registers a row, 4 rows × 8 lanes of accumulators fit the 16 registers).
-pub const LANES: usize = 8;
+mod block;
+
+pub use block::LANES;
+use block::{step_block, Lane};
 
 /// One run of a batch: where the vehicle's reference point is at t = 0 (m), its lateral offset (m),
 /// speed (m/s, non-zero), initial displacements and velocities (n values each), the roughness it
@@ -71,11 +71,13 @@ pub enum Record {
 #[derive(Debug)]
 pub enum BatchOutput {
     All(VehicleOutput),
-    /// Accelerations (m/s², rad/s²), row-major (sample, DOF).
+    /// Accelerations (m/s², rad/s²), row-major (sample, DOF): n_samples × n_dof values of `slab` (one
+    /// buffer for the runs of a lockstep block) from `start`.
     Accelerations {
         n_dof: usize,
         n_samples: usize,
-        a: HistoryBuffer,
+        slab: Arc<HistoryBuffer>,
+        start: usize,
     },
 }
 
@@ -84,7 +86,12 @@ impl BatchOutput {
     pub fn a(&self) -> &[f64] {
         match self {
             BatchOutput::All(v) => v.a(),
-            BatchOutput::Accelerations { a, .. } => a.as_slice(),
+            BatchOutput::Accelerations {
+                n_dof,
+                n_samples,
+                slab,
+                start,
+            } => &slab.as_slice()[*start..start + n_dof * n_samples],
         }
     }
 }
@@ -202,258 +209,6 @@ fn parallel_map<T: Sync, R: Send>(
             .flat_map(|h| h.join().expect("batch worker panicked"))
             .collect()
     })
-}
-
-/// A run in a lockstep block: its vehicle (state, path, histories), its profile, the last step it
-/// takes (the step before it leaves its profile, or its n_steps) and its fault.
-struct Lane<'p> {
-    /// The vehicle; its `out` holds sample 0 only until the block starts ([`Lane::allocate`]).
-    live: Live,
-    /// Record::Accelerations: the accelerations, (samples, DOF).
-    a: Option<HistoryBuffer>,
-    record: Record,
-    n_steps: usize,
-    profile: &'p RoughnessProfile,
-    limit: f64,
-    run_to: usize,
-    off_profile: Option<HbrError>,
-    diverged: Option<HbrError>,
-}
-
-impl<'p> Lane<'p> {
-    /// Validate the run and record its sample 0, exactly as [`simulate_pass`] does for it alone (into
-    /// a one-step history: the whole one is allocated when its block starts, so that a batch's
-    /// memory is written while it is fresh).
-    fn start(
-        run: &VehicleRun,
-        profile: &'p RoughnessProfile,
-        nm: &Newmark,
-        opts: &PassOptions,
-        record: Record,
-    ) -> Result<Self> {
-        let one = PassOptions {
-            n_steps: 1,
-            ..opts.clone()
-        };
-        let (mut lives, limit) = new_lives(std::slice::from_ref(run), profile, nm, &one)?;
-        start_at_rest(&mut lives, &[0], &mut RigidRoad, profile, nm)?;
-        let live = lives.pop().expect("one run, one vehicle");
-        let off_profile = first_off_profile(&live, 0, profile, nm, opts.n_steps);
-        let run_to = off_profile.as_ref().map_or(opts.n_steps, |e| match e {
-            HbrError::Simulation { step, .. } => step.saturating_sub(1),
-            _ => 0,
-        });
-        Ok(Lane {
-            live,
-            a: None,
-            record,
-            n_steps: opts.n_steps,
-            profile,
-            limit,
-            run_to,
-            off_profile,
-            diverged: None,
-        })
-    }
-
-    /// The run's histories, or its fault: diverging comes first (it happens before the step that
-    /// leaves the profile), as in [`simulate_pass`].
-    fn finish(self) -> Result<BatchOutput> {
-        match (self.diverged, self.off_profile) {
-            (Some(e), _) | (None, Some(e)) => Err(e),
-            (None, None) => Ok(match self.a {
-                Some(a) => BatchOutput::Accelerations {
-                    n_dof: self.live.stepper.n,
-                    n_samples: self.n_steps + 1,
-                    a,
-                },
-                None => BatchOutput::All(self.live.out),
-            }),
-        }
-    }
-
-    /// The run's whole histories (all, or the accelerations), sample 0 copied in.
-    fn allocate(&mut self) {
-        let (n, nc, ns) = (self.live.stepper.n, self.live.stepper.nc, self.n_steps + 1);
-        match self.record {
-            Record::All => {
-                let mut out = VehicleOutput::zeroed(n, nc, ns);
-                let (to, from) = (out.histories_mut(), self.live.out.histories_mut());
-                to.q[..n].copy_from_slice(&from.q[..n]);
-                to.v[..n].copy_from_slice(&from.v[..n]);
-                to.a[..n].copy_from_slice(&from.a[..n]);
-                to.contact_force[..nc].copy_from_slice(&from.contact_force[..nc]);
-                to.road_deflection[..nc].copy_from_slice(&from.road_deflection[..nc]);
-                to.roughness[..nc].copy_from_slice(&from.roughness[..nc]);
-                to.contact_x[..nc].copy_from_slice(&from.contact_x[..nc]);
-                self.live.out = out;
-            }
-            Record::Accelerations => {
-                let mut a = HistoryBuffer::zeroed(ns * n);
-                a.as_mut_slice()[..n].copy_from_slice(&self.live.out.a()[..n]);
-                self.a = Some(a);
-            }
-        }
-    }
-}
-
-/// Step the runs of one block (≤ LANES, all of one vehicle) to their ends, in lockstep. A lane whose
-/// run has ended (or diverged) is zeroed and steps on idle; lanes never mix (each column of the
-/// product is its own run's).
-fn step_block(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { step_block_avx2(block, nm, cancel) };
-    }
-    step_block_body(block, nm, cancel)
-}
-
-/// The block's loop compiled for AVX2 (4 lanes a register; no FMA: the roundings of the baseline).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn step_block_avx2(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
-    step_block_body(block, nm, cancel)
-}
-
-#[inline(always)]
-fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
-    const L: usize = LANES;
-    for lane in block.iter_mut() {
-        lane.allocate();
-    }
-    let st = block[0].live.stepper.clone();
-    let (n, nc) = (st.n, st.nc);
-    let (ld, ps) = st.step_matrix();
-    let m3 = 3 * n;
-    let a = nm.constants();
-    let dt = nm.dt;
-    // x: rows [q; q̇; q̈; f] of LANES values each, the operand of the step product.
-    let mut x = vec![0.0; (m3 + nc) * L];
-    for (w, lane) in block.iter().enumerate() {
-        for k in 0..m3 {
-            x[k * L + w] = lane.live.state[k];
-        }
-    }
-    let mut q1 = vec![0.0; ld * L];
-    let mut rough = vec![0.0; nc * L];
-    let mut active = [false; L];
-    for (w, lane) in block.iter().enumerate() {
-        active[w] = lane.run_to >= 1;
-    }
-    let last = block.iter().map(|l| l.run_to).max().unwrap_or(0);
-    let limit = block[0].limit; // one batch, one limit
-    for step in 1..=last {
-        if step % 1024 == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return;
-        }
-        let t = step as f64 * dt;
-        for (w, lane) in block.iter_mut().enumerate() {
-            if !active[w] {
-                continue;
-            }
-            let live = &mut lane.live;
-            let all = lane.record == Record::All;
-            for j in 0..nc {
-                let xc = live.x0 + live.speed * t + live.dir * live.cx[j];
-                // Checked by first_off_profile: the contact is on the profile up to run_to.
-                let (r, slope) = lane.profile.sample(live.track[j], xc).unwrap_or((0.0, 0.0));
-                rough[j * L + w] = r;
-                x[(m3 + j) * L + w] = st.k[j] * r + st.c[j] * (slope * live.speed);
-                if all {
-                    live.out.histories_mut().contact_x[step * nc + j] = xc;
-                }
-            }
-        }
-        step_product(ld, ps, &x, &mut q1);
-        // Newmark's update of every DOF of every lane, and which lanes left the bounds.
-        let mut bad = [false; L];
-        {
-            let (qs, rest) = x.split_at_mut(n * L);
-            let (vs, rest) = rest.split_at_mut(n * L);
-            let accs = &mut rest[..n * L];
-            let rows = qs
-                .chunks_exact_mut(L)
-                .zip(vs.chunks_exact_mut(L))
-                .zip(accs.chunks_exact_mut(L))
-                .zip(q1.chunks_exact(L));
-            for (((q, v), acc), q1) in rows {
-                for w in 0..L {
-                    let (v1, acc1) = advance(&a, q1[w], q[w], v[w], acc[w]);
-                    (q[w], v[w], acc[w]) = (q1[w], v1, acc1);
-                    // NaN fails both comparisons.
-                    bad[w] |= !(q1[w].abs() <= limit
-                        && q1[w].abs() < f64::INFINITY
-                        && v1.abs() < f64::INFINITY);
-                }
-            }
-        }
-        for (w, lane) in block.iter_mut().enumerate() {
-            if !active[w] {
-                continue;
-            }
-            let ok = !bad[w];
-            if !ok {
-                let q: Vec<f64> = (0..n).map(|i| x[i * L + w]).collect();
-                let v: Vec<f64> = (0..n).map(|i| x[(n + i) * L + w]).collect();
-                lane.diverged = Some(diverged(0, step, t, &q, &v, lane.limit));
-            } else if let Some(a) = &mut lane.a {
-                let a = &mut a.as_mut_slice()[step * n..(step + 1) * n];
-                for (i, ai) in a.iter_mut().enumerate() {
-                    *ai = x[(2 * n + i) * L + w];
-                }
-            } else {
-                let out = lane.live.out.histories_mut();
-                let row = step * n..(step + 1) * n;
-                for (i, k) in row.clone().enumerate() {
-                    out.q[k] = x[i * L + w];
-                    out.v[k] = x[(n + i) * L + w];
-                    out.a[k] = x[(2 * n + i) * L + w];
-                }
-                for j in 0..nc {
-                    let f = x[(m3 + j) * L + w];
-                    out.contact_force[step * nc + j] =
-                        st.tyre_force(j, f, &out.q[row.clone()], &out.v[row.clone()]);
-                    out.roughness[step * nc + j] = rough[j * L + w];
-                }
-            }
-            if !ok || step == lane.run_to {
-                // Ended: idle on zeros from now on (no NaN or subnormal in the block's product).
-                active[w] = false;
-                for k in 0..m3 + nc {
-                    x[k * L + w] = 0.0;
-                }
-            }
-        }
-    }
-}
-
-/// q₁ = [P | S]·x for a block: `ps` column-major with leading dimension `ld` (a multiple of 4), `x`
-/// (3n + nc) rows of LANES values, `q1` ld rows of LANES values. Each lane is summed column by column
-/// with a separate multiply and add, from 0 — the single run's product (`VehicleStepper::
-/// step_displacement`), so a lane equals its single pass bit for bit. This product is the whole
-/// floating-point cost of a rigid-road step.
-#[inline(always)]
-fn step_product(ld: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
-    const L: usize = LANES;
-    // Tiles of 4 rows × LANES: 8 AVX2 accumulators, each x row loaded once per tile.
-    for i0 in (0..ld).step_by(4) {
-        let mut acc = [[0.0f64; L]; 4];
-        for (col, xk) in ps.chunks_exact(ld).zip(x.chunks_exact(L)) {
-            let p: &[f64; 4] = col[i0..i0 + 4].try_into().expect("ld is a multiple of 4");
-            let xk: &[f64; L] = xk.try_into().expect("chunks_exact yields LANES values");
-            for r in 0..4 {
-                for w in 0..L {
-                    acc[r][w] += p[r] * xk[w];
-                }
-            }
-        }
-        for r in 0..4 {
-            for w in 0..L {
-                q1[(i0 + r) * L + w] = 0.0 + acc[r][w];
-            }
-        }
-    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,442 @@
+//! A lockstep block of a batch: up to [`LANES`] runs of one vehicle stepped together.
+//!
+//! A block's state is (3n + nc) rows of LANES values, the runs along the contiguous (SIMD) axis; one
+//! step of the block is the small matrix–matrix product q₁ = [P | S]·X over the n rows of the vehicle
+//! (no padding rows: each lane is a run, not a row), Newmark's update of every lane at once, the
+//! divergence check and the records. As in the single run ([`rigid`](super::super::rigid)), the road
+//! input of a stretch of steps ([`SUB`]) is sampled before its steps. Every lane sums in the order and
+//! with the roundings of the single run's product, and the rest of the step is the single run's: each
+//! run equals its own pass bit for bit, whatever block, lane or thread it ran in.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use super::{BatchOutput, Record};
+use crate::dynamics::history::HistoryBuffer;
+use crate::dynamics::newmark::{advance, Newmark};
+use crate::dynamics::output::VehicleOutput;
+use crate::dynamics::pass::{diverged, new_lives, start_at_rest, Live, PassOptions};
+use crate::dynamics::profile::RoughnessProfile;
+use crate::dynamics::rigid::{first_off_profile, road_input, ContactPath, CHUNK};
+use crate::dynamics::road::RigidRoad;
+use crate::dynamics::vehicle::{VehicleRun, VehicleStepper};
+use crate::error::{HbrError, Result};
+
+/// Runs stepped together: a block's state is (3n + nc) rows of LANES values (8 doubles: two AVX2
+/// registers a row; a tile of 4 rows × 8 lanes is 8 accumulators, half the 16 registers).
+pub const LANES: usize = 8;
+
+/// Steps whose road input is sampled at once, for every lane of a block (a divisor of [`CHUNK`]):
+/// 8 lanes × SUB steps × nc contacts stay in the L2 cache until their steps use them.
+const SUB: usize = 256;
+
+/// A run in a lockstep block: its vehicle (state, path, histories), its profile, the last step it
+/// takes (the step before it leaves its profile, or its n_steps) and its fault.
+pub(super) struct Lane<'p> {
+    /// The vehicle; its `out` holds sample 0 only until the block starts ([`Lane::allocate`]).
+    live: Live,
+    /// Record::Accelerations: where its accelerations, (samples, DOF), start in its block's slab.
+    a: Option<(Arc<HistoryBuffer>, usize)>,
+    record: Record,
+    n_steps: usize,
+    profile: &'p RoughnessProfile,
+    limit: f64,
+    run_to: usize,
+    off_profile: Option<HbrError>,
+    diverged: Option<HbrError>,
+}
+
+impl<'p> Lane<'p> {
+    /// Validate the run and record its sample 0, exactly as [`simulate_pass`] does for it alone (into
+    /// a one-step history: the whole one is allocated when its block starts, so that a batch's
+    /// memory is written while it is fresh).
+    pub(super) fn start(
+        run: &VehicleRun,
+        profile: &'p RoughnessProfile,
+        nm: &Newmark,
+        opts: &PassOptions,
+        record: Record,
+    ) -> Result<Self> {
+        let one = PassOptions {
+            n_steps: 1,
+            ..opts.clone()
+        };
+        let (mut lives, limit) = new_lives(std::slice::from_ref(run), profile, nm, &one)?;
+        start_at_rest(&mut lives, &[0], &mut RigidRoad, profile, nm)?;
+        let live = lives.pop().expect("one run, one vehicle");
+        let off_profile = first_off_profile(&live, 0, profile, nm, opts.n_steps);
+        let run_to = off_profile.as_ref().map_or(opts.n_steps, |e| match e {
+            HbrError::Simulation { step, .. } => step.saturating_sub(1),
+            _ => 0,
+        });
+        Ok(Lane {
+            live,
+            a: None,
+            record,
+            n_steps: opts.n_steps,
+            profile,
+            limit,
+            run_to,
+            off_profile,
+            diverged: None,
+        })
+    }
+
+    /// The run's histories, or its fault: diverging comes first (it happens before the step that
+    /// leaves the profile), as in [`simulate_pass`].
+    pub(super) fn finish(self) -> Result<BatchOutput> {
+        match (self.diverged, self.off_profile) {
+            (Some(e), _) | (None, Some(e)) => Err(e),
+            (None, None) => Ok(match self.a {
+                Some((slab, start)) => BatchOutput::Accelerations {
+                    n_dof: self.live.stepper.n,
+                    n_samples: self.n_steps + 1,
+                    slab,
+                    start,
+                },
+                None => BatchOutput::All(self.live.out),
+            }),
+        }
+    }
+
+    /// Values of this run's accelerations in its block's slab (0: it keeps everything).
+    fn slab_len(&self) -> usize {
+        match self.record {
+            Record::All => 0,
+            Record::Accelerations => (self.n_steps + 1) * self.live.stepper.n,
+        }
+    }
+
+    /// The run's whole histories (all, or its accelerations in `slab`: [`Self::slab_len`] values),
+    /// sample 0 copied in.
+    fn allocate(&mut self, slab: &mut [f64]) {
+        let (n, nc, ns) = (self.live.stepper.n, self.live.stepper.nc, self.n_steps + 1);
+        match self.record {
+            Record::All => {
+                let mut out = VehicleOutput::zeroed(n, nc, ns);
+                let (to, from) = (out.histories_mut(), self.live.out.histories_mut());
+                to.q[..n].copy_from_slice(&from.q[..n]);
+                to.v[..n].copy_from_slice(&from.v[..n]);
+                to.a[..n].copy_from_slice(&from.a[..n]);
+                to.contact_force[..nc].copy_from_slice(&from.contact_force[..nc]);
+                to.road_deflection[..nc].copy_from_slice(&from.road_deflection[..nc]);
+                to.roughness[..nc].copy_from_slice(&from.roughness[..nc]);
+                to.contact_x[..nc].copy_from_slice(&from.contact_x[..nc]);
+                self.live.out = out;
+            }
+            Record::Accelerations => slab[..n].copy_from_slice(&self.live.out.a()[..n]),
+        }
+    }
+}
+
+/// Step the runs of one block (≤ LANES, all of one vehicle) to their ends, in lockstep. A lane whose
+/// run has ended (or diverged) is zeroed and steps on idle; lanes never mix (each column of the
+/// product is its own run's). Returns early (the runs unfinished) when `cancel` is set.
+pub(super) fn step_block(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { step_block_avx2(block, nm, cancel) };
+    }
+    step_block_body(block, nm, cancel)
+}
+
+/// The block's loop compiled for AVX2 (4 lanes a register; no FMA: the roundings of the baseline).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn step_block_avx2(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
+    step_block_body(block, nm, cancel)
+}
+
+#[inline(always)]
+fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
+    // The accelerations of all the block's runs in one buffer: a few huge pages instead of a page
+    // fault every 4 KB of each run's own (a run of 10 000 steps keeps 1 MB).
+    let mut slab = HistoryBuffer::zeroed(block.iter().map(|l| l.slab_len()).sum());
+    let mut starts = Vec::with_capacity(block.len());
+    let mut regions: Vec<&mut [f64]> = Vec::with_capacity(block.len());
+    let mut rest = slab.as_mut_slice();
+    let mut start = 0;
+    for lane in block.iter_mut() {
+        let (mine, others) = std::mem::take(&mut rest).split_at_mut(lane.slab_len());
+        lane.allocate(mine);
+        starts.push(start);
+        start += mine.len();
+        regions.push(mine);
+        rest = others;
+    }
+    step_lanes(block, nm, cancel, &mut regions);
+    let slab = Arc::new(slab);
+    for (lane, &start) in block.iter_mut().zip(&starts) {
+        if lane.record == Record::Accelerations {
+            lane.a = Some((Arc::clone(&slab), start));
+        }
+    }
+}
+
+/// One lane's history rows of a stretch of steps (row 0: the stretch's first step): the accelerations,
+/// the road input f (replaced by the tyre forces for a run keeping everything) and, for such a run,
+/// q and q̇.
+struct LaneRows<'a> {
+    q: Option<&'a mut [f64]>,
+    v: Option<&'a mut [f64]>,
+    a: &'a mut [f64],
+    f: &'a mut [f64],
+}
+
+/// The lockstep loop of [`step_block_body`]; `regions[w]`: the accelerations of lane w's run in the
+/// block's slab (empty for a run keeping everything). Stretch by stretch of [`SUB`] steps: the road
+/// input of every lane, each lane's history rows of the stretch, then the steps.
+#[inline(always)]
+fn step_lanes(
+    block: &mut [&mut Lane],
+    nm: &Newmark,
+    cancel: Option<&AtomicBool>,
+    regions: &mut [&mut [f64]],
+) {
+    const L: usize = LANES;
+    let st = block[0].live.stepper.clone();
+    let (n, nc) = (st.n, st.nc);
+    let (ld, ps) = st.step_matrix();
+    let m3 = 3 * n;
+    let a = nm.constants();
+    let dt = nm.dt;
+    // x: rows [q; q̇; q̈; f] of LANES values each, the operand of the step product.
+    let mut x = vec![0.0; (m3 + nc) * L];
+    for (w, lane) in block.iter().enumerate() {
+        for k in 0..m3 {
+            x[k * L + w] = lane.live.state[k];
+        }
+    }
+    let mut q1 = vec![0.0; n * L];
+    // The road input of the lanes that keep only accelerations: SUB rows of nc per lane.
+    let mut f_sub = vec![0.0; L * SUB * nc];
+    let mut active = [false; L];
+    let run_to: Vec<usize> = block.iter().map(|l| l.run_to).collect();
+    for (w, &r) in run_to.iter().enumerate() {
+        active[w] = r >= 1;
+    }
+    let mut faults: Vec<Option<HbrError>> = block.iter().map(|_| None).collect();
+    let last = run_to.iter().copied().max().unwrap_or(0);
+    let limit = block[0].limit; // one batch, one limit
+    let mut first = 1;
+    while first <= last {
+        if first % CHUNK == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return;
+        }
+        let end = ((first / SUB + 1) * SUB - 1).min(last);
+        for (w, (lane, fs)) in block.iter_mut().zip(f_sub.chunks_mut(SUB * nc)).enumerate() {
+            if active[w] {
+                lane.road_input(&st, dt, first, end, fs);
+            }
+        }
+        let lanes = block
+            .iter_mut()
+            .zip(regions.iter_mut())
+            .zip(f_sub.chunks_mut(SUB * nc));
+        let mut rows: Vec<Option<LaneRows>> = lanes
+            .enumerate()
+            .map(|(w, ((lane, region), fs))| {
+                if !active[w] {
+                    return None;
+                }
+                let stop = end.min(run_to[w]);
+                let (rn, rc) = (first * n..(stop + 1) * n, first * nc..(stop + 1) * nc);
+                Some(match lane.record {
+                    Record::All => {
+                        let out = lane.live.out.histories_mut();
+                        LaneRows {
+                            q: Some(&mut out.q[rn.clone()]),
+                            v: Some(&mut out.v[rn.clone()]),
+                            a: &mut out.a[rn],
+                            f: &mut out.contact_force[rc],
+                        }
+                    }
+                    Record::Accelerations => LaneRows {
+                        q: None,
+                        v: None,
+                        a: &mut region[rn],
+                        f: &mut fs[..rc.len()],
+                    },
+                })
+            })
+            .collect();
+        for step in first..=end {
+            let s = step - first;
+            for (w, r) in rows.iter().enumerate() {
+                if let Some(r) = r.as_ref().filter(|_| active[w]) {
+                    for (j, &fj) in r.f[s * nc..(s + 1) * nc].iter().enumerate() {
+                        x[(m3 + j) * L + w] = fj;
+                    }
+                }
+            }
+            step_product(n, ld, ps, &x, &mut q1);
+            // Newmark's update of every DOF of every lane, and which lanes left the bounds.
+            let mut bad = [false; L];
+            {
+                let (qs, rest) = x.split_at_mut(n * L);
+                let (vs, rest) = rest.split_at_mut(n * L);
+                let accs = &mut rest[..n * L];
+                let dofs = qs
+                    .chunks_exact_mut(L)
+                    .zip(vs.chunks_exact_mut(L))
+                    .zip(accs.chunks_exact_mut(L))
+                    .zip(q1.chunks_exact(L));
+                for (((q, v), acc), q1) in dofs {
+                    for w in 0..L {
+                        let (v1, acc1) = advance(&a, q1[w], q[w], v[w], acc[w]);
+                        (q[w], v[w], acc[w]) = (q1[w], v1, acc1);
+                        // NaN fails both comparisons.
+                        bad[w] |= !(q1[w].abs() <= limit
+                            && q1[w].abs() < f64::INFINITY
+                            && v1.abs() < f64::INFINITY);
+                    }
+                }
+            }
+            for (w, r) in rows.iter_mut().enumerate() {
+                let Some(r) = r.as_mut().filter(|_| active[w]) else {
+                    continue;
+                };
+                if bad[w] {
+                    let q: Vec<f64> = (0..n).map(|i| x[i * L + w]).collect();
+                    let v: Vec<f64> = (0..n).map(|i| x[(n + i) * L + w]).collect();
+                    faults[w] = Some(diverged(0, step, step as f64 * dt, &q, &v, limit));
+                } else {
+                    record(&st, s, w, &x, r);
+                }
+                if bad[w] || step == run_to[w] {
+                    // Ended: idle on zeros from now on (no NaN or subnormal in the block's product).
+                    active[w] = false;
+                    for k in 0..m3 + nc {
+                        x[k * L + w] = 0.0;
+                    }
+                }
+            }
+        }
+        first = end + 1;
+    }
+    for (lane, fault) in block.iter_mut().zip(faults) {
+        if fault.is_some() {
+            lane.diverged = fault;
+        }
+    }
+}
+
+/// Record row `s` of a lane's stretch from the block's state x (rows of LANES values; the lane's run
+/// in column `w`): its accelerations and, for a run keeping everything, q, q̇ and the tyre forces from
+/// the road input in their slots.
+#[inline(always)]
+fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], r: &mut LaneRows) {
+    const L: usize = LANES;
+    let (n, nc) = (st.n, st.nc);
+    for (i, ai) in r.a[s * n..(s + 1) * n].iter_mut().enumerate() {
+        *ai = x[(2 * n + i) * L + w];
+    }
+    if let (Some(q), Some(v)) = (r.q.as_deref_mut(), r.v.as_deref_mut()) {
+        let (q, v) = (&mut q[s * n..(s + 1) * n], &mut v[s * n..(s + 1) * n]);
+        for i in 0..n {
+            q[i] = x[i * L + w];
+            v[i] = x[(n + i) * L + w];
+        }
+        for (j, p) in r.f[s * nc..(s + 1) * nc].iter_mut().enumerate() {
+            *p = st.tyre_force(j, *p, q, v);
+        }
+    }
+}
+
+impl Lane<'_> {
+    /// Sample the road of steps `first..=end` (up to the run's last step): a run keeping everything
+    /// writes positions and roughness into its histories and f into its contact forces' slots (as the
+    /// single run does), one keeping accelerations writes f into `f_sub` (SUB rows of nc).
+    fn road_input(
+        &mut self,
+        st: &VehicleStepper,
+        dt: f64,
+        first: usize,
+        end: usize,
+        f_sub: &mut [f64],
+    ) {
+        let nc = st.nc;
+        let end = end.min(self.run_to);
+        if end < first {
+            return;
+        }
+        let live = &mut self.live;
+        let path = ContactPath {
+            x0: live.x0,
+            speed: live.speed,
+            dir: live.dir,
+            cx: &live.cx,
+            track: &live.track,
+        };
+        let rows = first * nc..(end + 1) * nc;
+        match self.record {
+            Record::All => {
+                let out = live.out.histories_mut();
+                road_input(
+                    &path,
+                    st,
+                    self.profile,
+                    dt,
+                    first,
+                    &mut out.contact_force[rows.clone()],
+                    Some((&mut out.contact_x[rows.clone()], &mut out.roughness[rows])),
+                );
+            }
+            Record::Accelerations => {
+                road_input(
+                    &path,
+                    st,
+                    self.profile,
+                    dt,
+                    first,
+                    &mut f_sub[..rows.len()],
+                    None,
+                );
+            }
+        }
+    }
+}
+
+/// q₁ = [P | S]·X for a block: `ps` column-major with leading dimension `ld`, `x` (3n + nc) rows of
+/// LANES values, `q1` n rows of LANES values. Each lane is summed column by column with a separate
+/// multiply and add, from 0, then added to 0 — the single run's product ([`VehicleStepper::
+/// step_displacement`](crate::dynamics::vehicle::VehicleStepper::step_displacement)), so a lane equals
+/// its single pass bit for bit. Only the n rows of the vehicle are computed (tiles of 4 rows, then the
+/// 1–3 left).
+#[inline(always)]
+fn step_product(n: usize, ld: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
+    let mut i0 = 0;
+    while i0 + 4 <= n {
+        product_rows::<4>(ld, i0, ps, x, q1);
+        i0 += 4;
+    }
+    match n - i0 {
+        1 => product_rows::<1>(ld, i0, ps, x, q1),
+        2 => product_rows::<2>(ld, i0, ps, x, q1),
+        3 => product_rows::<3>(ld, i0, ps, x, q1),
+        _ => {}
+    }
+}
+
+/// Rows i0..i0 + R of [`step_product`]: R × LANES accumulators, each x row loaded once.
+#[inline(always)]
+fn product_rows<const R: usize>(ld: usize, i0: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
+    const L: usize = LANES;
+    let mut acc = [[0.0f64; L]; R];
+    for (col, xk) in ps.chunks_exact(ld).zip(x.chunks_exact(L)) {
+        let p: &[f64; R] = col[i0..i0 + R].try_into().expect("R rows");
+        let xk: &[f64; L] = xk.try_into().expect("chunks_exact yields LANES values");
+        for r in 0..R {
+            for w in 0..L {
+                acc[r][w] += p[r] * xk[w];
+            }
+        }
+    }
+    let out: &mut [f64] = &mut q1[i0 * L..(i0 + R) * L];
+    for r in 0..R {
+        for w in 0..L {
+            out[r * L + w] = 0.0 + acc[r][w];
+        }
+    }
+}
