@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -85,8 +86,10 @@ def test_table2_matches_reference():
 )
 def test_layer_rejects_bad_values(kwargs, name):
     args = {"thickness": 0.1, "E": 1e9, "nu": 0.25, "rho": 2400.0, "zeta": 0.05} | kwargs
-    with pytest.raises(ValueError, match=rf"^{name}="):
+    with pytest.raises(ValueError, match=rf"^{name} must be .*, got {kwargs[name]!r}$"):
         Layer(**args)
+    with pytest.raises(ValueError, match=rf"^{name} of layer 'base' must be"):
+        Layer(**args, name="base")
 
 
 def test_bad_geometry_and_mesh_are_refused_before_work():
@@ -103,7 +106,9 @@ def test_bad_geometry_and_mesh_are_refused_before_work():
         p.build(mesh=MeshSpec(nz=(1, 1)))
     with pytest.raises(ValueError, match="bonding"):
         Pavement(p.layers, bonding=(0.0,))
-    with pytest.raises(ValueError, match="mu="):
+    with pytest.raises(
+        ValueError, match=r"^mu must be an interlayer friction coefficient in \[0, 1\], got 1.5"
+    ):
         friction_to_shear_stiffness(1.5)
     with pytest.raises(ValueError, match="element"):
         p.build(element="tet4")
@@ -458,7 +463,8 @@ def test_numpy_layer_values_are_valid():
     la = Layer(thickness=np.float64(0.1), E=np.int64(5), nu=np.float32(0.25), rho=2400)
     assert la.E == 5
     for bad in ({"E": "5e9"}, {"E": True}, {"nu": None}, {"rho": 1 + 0j}):
-        with pytest.raises(ValueError, match=rf"^{next(iter(bad))}="):
+        ((name, value),) = bad.items()
+        with pytest.raises(ValueError, match=rf"^{name} must be .*, got {re.escape(repr(value))}"):
             Layer(**({"thickness": 0.1, "E": 1e9, "nu": 0.25, "rho": 2400.0} | bad))
 
 

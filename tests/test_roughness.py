@@ -497,8 +497,8 @@ def test_cli_generate_classify_plot_iri(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"road_class": "Z"}, r"^road_class='Z': unknown ISO 8608 class; allowed: A, B"),
-        ({"road_class": 3}, r"^road_class=3"),
+        ({"road_class": "Z"}, r"^road_class must be one of 'A', 'B', .*'H'; got 'Z'"),
+        ({"road_class": 3}, r"^road_class must be one of .*; got 3"),
         ({"road_class": None}, r"^road_class=None: give gd_n0"),
         ({"gd_n0": 1e-4}, r"^gd_n0=.*either road_class or gd_n0"),
         ({"road_class": None, "gd_n0": -1.0}, r"^gd_n0 must be a positive finite number in m\^3, got -1.0"),
@@ -508,19 +508,21 @@ def test_cli_generate_classify_plot_iri(tmp_path, capsys):
         ({"dx": -0.1}, r"^dx must be .*got -0.1"),
         ({"dx": 0.2}, r"^dx=0.2 m is too coarse .* need dx < 0.176"),
         ({"length": 50.0}, r"^length=50.0 m is too short .* n_min = 0.011 .* 90.9"),
-        ({"method": "spline"}, r"^method='spline': unknown; allowed: fit, sine"),
+        ({"method": "spline"}, r"^method must be one of 'fit', 'sine'; got 'spline'"),
         (
             {"track_model": "mirror"},
-            r"^track_model='mirror': unknown; allowed: coherent, independent, identical",
+            r"^track_model must be one of 'coherent', 'independent', 'identical'; got 'mirror'",
         ),
-        ({"sampling": "mid"}, r"^sampling='mid'"),
-        ({"tracks": 3}, r"^tracks=3: allowed: 1 or 2"),
+        ({"sampling": "mid"}, r"^sampling must be one of .*; got 'mid'"),
+        ({"tracks": 3}, r"^tracks must be an integer in 1..2, got 3"),
+        ({"tracks": True}, r"^tracks must be an integer in 1..2, got True"),
         ({"band": (2.0, 1.0)}, r"^band must have n_min < n_max \(cycles/m\), got \(2.0, 1.0\)"),
         ({"waviness": 0.0}, r"^waviness must be a PSD exponent in \(0, 10\], got 0.0"),
         ({"track_distance": 0.0}, r"^track_distance must be .*got 0.0"),
         ({"contact_length": -0.2}, r"^contact_length must be .*got -0.2"),
-        ({"seed": -1}, r"^seed=-1"),
-        ({"method": "sine", "n_waves": 0}, r"^n_waves=0"),
+        ({"seed": -1}, r"^seed must be a non-negative integer, None or a numpy SeedSequence, got -1"),
+        ({"seed": 1.5}, r"^seed must be a non-negative integer, None or a numpy SeedSequence, got 1.5"),
+        ({"method": "sine", "n_waves": 0}, r"^n_waves must be an integer >= 1, got 0"),
     ],
 )
 def test_iso8608_bad_input(kwargs, match):
@@ -538,7 +540,7 @@ def test_analysis_bad_input():
         r.iri(np.zeros(50), 0.1)
     with pytest.raises(ValueError, match=r"^dx must be .*got -1"):
         r.iri(np.zeros(500), -1)
-    with pytest.raises(ValueError, match=r"^road_class='X'"):
+    with pytest.raises(ValueError, match=r"^road_class must be one of .*; got 'X'"):
         r.class_range("X")
     with pytest.raises(ValueError, match=r"^profile: zero PSD"):
         r.classify(np.zeros(20000), 0.05)

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from hbr import _core
+from hbr import _validate as check
 
 if TYPE_CHECKING:
     from hbr.pavement.mesh import MeshSpec
@@ -39,10 +37,8 @@ def friction_to_shear_stiffness(mu: float, k_ref: float = K_S_REFERENCE) -> floa
     mu → 1 full bond, mu = 0.5 gives k_ref (1e9 N/m³: of the order of G/h of a 0.1 m asphalt layer,
     and of interlayer shear reaction moduli usually quoted from direct shear tests, ~1e8–1e10 N/m³).
     """
-    if isinstance(mu, bool) or not isinstance(mu, numbers.Real) or not (0.0 <= mu <= 1.0):
-        raise ValueError(f"friction coefficient mu={mu!r} must lie in [0, 1]")
-    if not (k_ref > 0):
-        raise ValueError(f"k_ref={k_ref!r} must be > 0 (N/m^3)")
+    mu = check.unit_interval("mu", mu, "an interlayer friction coefficient in [0, 1]")
+    k_ref = check.positive("k_ref", k_ref, "N/m^3")
     return math.inf if mu == 1.0 else k_ref * mu / (1.0 - mu)
 
 
@@ -59,19 +55,21 @@ class Layer:
     name: str = ""
 
     def __post_init__(self) -> None:
-        checks = [
-            ("thickness", self.thickness, lambda v: v > 0, "> 0 (m)"),
-            ("E", self.E, lambda v: v > 0, "> 0 (Pa)"),
-            ("nu", self.nu, lambda v: -1.0 < v < 0.5, "-1 < nu < 0.5 (strict)"),
-            ("rho", self.rho, lambda v: v > 0, "> 0 (kg/m^3)"),
-            ("zeta", self.zeta, lambda v: 0.0 <= v < 1.0, "0 <= zeta < 1"),
-        ]
-        for name, value, ok, allowed in checks:
-            # Python and numpy reals (np.int64(5) is a modulus); not bool, str, None, complex, NaN/inf.
-            real = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-            if not (real and math.isfinite(value) and ok(value)):
-                label = f" of layer {self.name!r}" if self.name else ""
-                raise ValueError(f"{name}={value!r}{label} is invalid: allowed {allowed}")
+        # Python and numpy reals (np.int64(5) is a modulus); not bool, str, None, complex, NaN/inf.
+        of = f" of layer {self.name!r}" if self.name else ""
+        check.positive(f"thickness{of}", self.thickness, "m")
+        check.positive(f"E{of}", self.E, "Pa")
+        check.number(
+            f"nu{of}",
+            self.nu,
+            lo=-1.0,
+            hi=0.5,
+            lo_open=True,
+            hi_open=True,
+            what="a Poisson's ratio in (-1, 0.5)",
+        )
+        check.positive(f"rho{of}", self.rho, "kg/m^3")
+        check.number(f"zeta{of}", self.zeta, lo=0.0, hi=1.0, hi_open=True, what="a damping ratio in [0, 1)")
 
     @property
     def wave_speeds(self) -> tuple[float, float]:
@@ -110,9 +108,8 @@ class Pavement:
         if not layers or not all(isinstance(la, Layer) for la in layers):
             raise ValueError("layers: expected a non-empty sequence of Layer")
         object.__setattr__(self, "layers", layers)
-        for name, v in (("length", self.length), ("width", self.width)):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}={v!r} is invalid: allowed > 0 (m)")
+        check.positive("length", self.length, "m")
+        check.positive("width", self.width, "m")
         for name, ys in (("lanes", self.lanes), ("wheel_tracks", self.wheel_tracks)):
             ys = tuple(float(y) for y in ys)
             for y in ys:
@@ -124,11 +121,15 @@ class Pavement:
         if len(bonding) != n_if:
             raise ValueError(f"bonding: expected {n_if} values (one per interface), got {len(bonding)}")
         object.__setattr__(self, "bonding", tuple(_bond_value(b, i) for i, b in enumerate(bonding)))
-        if not (self.soil_cohesion >= 0 and 0 <= self.soil_friction_angle < 90):
-            raise ValueError(
-                f"soil_cohesion={self.soil_cohesion!r} (>= 0 Pa) / soil_friction_angle="
-                f"{self.soil_friction_angle!r} (0..90 degrees) invalid"
-            )
+        check.non_negative("soil_cohesion", self.soil_cohesion, "Pa")
+        check.number(
+            "soil_friction_angle",
+            self.soil_friction_angle,
+            lo=0.0,
+            hi=90.0,
+            hi_open=True,
+            what="a friction angle in [0, 90) degrees",
+        )
 
     @property
     def depth(self) -> float:
@@ -156,8 +157,7 @@ class Pavement:
             for r in rows
         )
         lanes = tuple(3.75 * (i + 0.5) for i in range(6))
-        if not 1 <= lane <= 6:
-            raise ValueError(f"lane={lane!r}: allowed 1..6")
+        check.integer("lane", lane, lo=1, hi=6)
         yc = lanes[lane - 1]
         tracks = (yc - track_width / 2, yc + track_width / 2)
         ks = math.inf if friction is None else friction_to_shear_stiffness(friction)

@@ -36,15 +36,13 @@ def build_road(
 ) -> RoadModel:
     """The FE model of ``pavement``; the options are those of :meth:`Pavement.build`."""
     self = pavement
-    if element not in ("hex8", "hex20"):
-        raise ValueError(f"element={element!r}: allowed 'hex8' or 'hex20'")
+    check.choice("element", element, ("hex8", "hex20"))
     spec = MeshSpec.preset(mesh, self) if isinstance(mesh, str) else mesh
     if not isinstance(spec, MeshSpec):
         raise ValueError(f"mesh={mesh!r}: expected a preset name {tuple(MeshSpec.PRESETS)} or a MeshSpec")
     nx, ny, nz = spec.counts(self)
     xs, ys, zs, cell_layer, planes = spec.grid(self)
-    if boundary not in ("paper", "lysmer"):
-        raise ValueError(f"boundary={boundary!r}: allowed 'paper' or 'lysmer'")
+    check.choice("boundary", boundary, ("paper", "lysmer"))
     cons = np.zeros((6, 3), dtype=bool)
     cons[0, 0] = cons[1, 0] = cons[2, 1] = cons[3, 1] = True
     absorbing = [False] * 6
@@ -266,8 +264,7 @@ class RoadModel:
 
         if self.boundary == "lysmer":
             raise ValueError("boundary='lysmer' leaves the bottom free: K is singular, no static solution")
-        if ordering not in ("nd", "amd"):
-            raise ValueError(f"ordering={ordering!r}: allowed 'nd' or 'amd'")
+        check.choice("ordering", ordering, ("nd", "amd"))
         key = f"K:{ordering}:{parallel}"
         if key not in self._factors:
             K = self.stiffness()

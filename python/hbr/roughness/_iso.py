@@ -42,11 +42,10 @@ def class_of(gd_n0: float) -> str:
 
 
 def check_class(road_class: object) -> str:
-    if not isinstance(road_class, str) or road_class.upper() not in GD_N0:
-        raise ValueError(
-            f"road_class={road_class!r}: unknown ISO 8608 class; allowed: A, B, C, D, E, F, G, H"
-        )
-    return road_class.upper()
+    """An ISO 8608 class letter A..H (either case), upper case."""
+    if isinstance(road_class, str) and road_class.upper() in GD_N0:
+        return road_class.upper()
+    return check.choice("road_class", road_class, tuple(CLASSES))
 
 
 def gd(n: np.ndarray | float, gd_n0: float, waviness: float = WAVINESS, n0: float = N0) -> np.ndarray:

@@ -70,12 +70,8 @@ def _check_waviness(waviness: object) -> float:
 
 def _seed_sequences(seed: object) -> tuple[int, tuple[int, ...], list[np.random.SeedSequence]]:
     """Three independent streams from one seed: [shared (sine-line positions), track 0, track 1]."""
-    if isinstance(seed, np.random.SeedSequence):
-        root = seed
-    elif seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
-        root = np.random.SeedSequence(None if seed is None else int(seed))
-    else:
-        raise ValueError(f"seed={seed!r}: must be None, a non-negative int or a numpy SeedSequence")
+    seed = check.seed("seed", seed, allow_none=True)
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     entropy = root.entropy
     key = tuple(root.spawn_key)
     # Children built explicitly (not root.spawn) so the same seed always gives the same streams.
@@ -229,17 +225,12 @@ def iso8608(
     w = _check_waviness(waviness)
     n0 = check.positive("n0", n0, "cycles/m")
     n_min, n_max = check_band(band)
-    if method not in METHODS:
-        raise ValueError(f"method={method!r}: unknown; allowed: {', '.join(METHODS)}")
-    if track_model not in TRACK_MODELS:
-        raise ValueError(f"track_model={track_model!r}: unknown; allowed: {', '.join(TRACK_MODELS)}")
-    if sampling not in SAMPLINGS:
-        raise ValueError(f"sampling={sampling!r}: unknown; allowed: {', '.join(SAMPLINGS)}")
-    if isinstance(tracks, bool) or tracks not in (1, 2):
-        raise ValueError(f"tracks={tracks!r}: allowed: 1 or 2")
+    method = check.choice("method", method, METHODS)
+    track_model = check.choice("track_model", track_model, TRACK_MODELS)
+    sampling = check.choice("sampling", sampling, SAMPLINGS)
+    tracks = check.integer("tracks", tracks, lo=1, hi=2)
     distance = check.positive("track_distance", track_distance, "m")
-    if not (isinstance(n_waves, (int, np.integer)) and n_waves >= 1):
-        raise ValueError(f"n_waves={n_waves!r}: must be a positive integer")
+    n_waves = check.integer("n_waves", n_waves, lo=1)
     if 2.0 * dx * n_max >= 1.0:
         raise ValueError(
             f"dx={dx!r} m is too coarse for the band: the Nyquist frequency 1/(2dx) = {0.5 / dx:.4g} "
