@@ -114,9 +114,11 @@ pub(super) fn rigid_run(
             profile,
             dt,
             first,
-            &mut out.contact_x[cc.clone()],
-            &mut out.roughness[cc.clone()],
             &mut out.contact_force[cc.clone()],
+            Some((
+                &mut out.contact_x[cc.clone()],
+                &mut out.roughness[cc.clone()],
+            )),
         );
         let rows = StepRows {
             q: &mut out.q[cn.clone()],
@@ -152,10 +154,9 @@ pub(super) struct ContactPath<'a> {
 }
 
 /// The road under the contacts at steps `first`, `first` + 1, ... (one row of nc values per step in
-/// each output): the contact positions x (m), the roughness r (m) and the road input
-/// f = k∘r + c∘ṙ (N) with ṙ = r′·speed — the general loop's expressions, in its order. Points off the
-/// profile read as a smooth road (the callers stop before them: [`first_off_profile`]).
-#[allow(clippy::too_many_arguments)]
+/// each output): the road input f = k∘r + c∘ṙ (N) with ṙ = r′·speed, and with `xr` the contact
+/// positions x (m) and the roughness r (m) — the general loop's expressions, in its order. Points off
+/// the profile read as a smooth road (the callers stop before them: [`first_off_profile`]).
 #[inline]
 pub(super) fn road_input(
     path: &ContactPath,
@@ -163,23 +164,20 @@ pub(super) fn road_input(
     profile: &RoughnessProfile,
     dt: f64,
     first: usize,
-    xs: &mut [f64],
-    rs: &mut [f64],
     fs: &mut [f64],
+    mut xr: Option<(&mut [f64], &mut [f64])>,
 ) {
     let nc = st.nc;
-    let rows = xs
-        .chunks_exact_mut(nc)
-        .zip(rs.chunks_exact_mut(nc))
-        .zip(fs.chunks_exact_mut(nc));
-    for (s, ((xr, rr), fr)) in rows.enumerate() {
+    for (s, fr) in fs.chunks_exact_mut(nc).enumerate() {
         let t = (first + s) as f64 * dt;
         for j in 0..nc {
             let xc = path.x0 + path.speed * t + path.dir * path.cx[j];
             let (r, slope) = profile.sample(path.track[j], xc).unwrap_or((0.0, 0.0));
-            xr[j] = xc;
-            rr[j] = r;
             fr[j] = st.k[j] * r + st.c[j] * (slope * path.speed);
+            if let Some((xs, rs)) = xr.as_mut() {
+                xs[s * nc + j] = xc;
+                rs[s * nc + j] = r;
+            }
         }
     }
 }
