@@ -104,6 +104,12 @@ def test_bad_geometry_and_mesh_are_refused_before_work():
         p.build(mesh=MeshSpec(dx=5.0, dy=30.0))
     with pytest.raises(ValueError, match="nz="):
         p.build(mesh=MeshSpec(nz=(1, 1)))
+    with pytest.raises(
+        ValueError, match=r"^mesh must be a preset name \('coarse', .* or a MeshSpec, got 'fine'"
+    ):
+        p.build(mesh="fine")
+    with pytest.raises(ValueError, match=r"^soil_grading must be a finite cell-growth ratio >= 1, got 0.5"):
+        p.build(mesh=MeshSpec(soil_grading=0.5))
     with pytest.raises(ValueError, match="bonding"):
         Pavement(p.layers, bonding=(0.0,))
     with pytest.raises(

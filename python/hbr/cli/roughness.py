@@ -35,26 +35,23 @@ def add_parser(subparsers) -> None:
     g.add_argument("--out", required=True, help="CSV file to write")
     g.set_defaults(func=_generate)
 
-    c = sub.add_parser("classify", help="ISO 8608 class of a profile file (PSD fit)")
-    _profile_file_args(c)
+    c = _profile_file_action(sub, "classify", "ISO 8608 class of a profile file (PSD fit)", _classify)
     c.add_argument("--json", action="store_true", help="print the result as JSON")
-    c.set_defaults(func=_classify)
-
-    pl = sub.add_parser("plot", help="plot a profile file and its PSD against the class bands (PNG)")
-    _profile_file_args(pl)
+    pl = _profile_file_action(
+        sub, "plot", "plot a profile file and its PSD against the class bands (PNG)", _plot
+    )
     pl.add_argument("--out", required=True, help="image file to write (.png, .pdf, .svg)")
-    pl.set_defaults(func=_plot)
-
-    i = sub.add_parser("iri", help="International Roughness Index of a profile file (m/km)")
-    _profile_file_args(i)
+    i = _profile_file_action(sub, "iri", "International Roughness Index of a profile file (m/km)", _iri)
     i.add_argument("--json", action="store_true", help="print the result as JSON")
-    i.set_defaults(func=_iri)
 
 
-def _profile_file_args(p) -> None:
-    """The profile file a subcommand reads and the spacing it is resampled to."""
+def _profile_file_action(sub, name: str, what: str, func):
+    """A subcommand that reads one profile file (resampled to ``--dx`` m if its x is irregular)."""
+    p = sub.add_parser(name, help=what)
     p.add_argument("path", help="profile CSV")
     p.add_argument("--dx", type=float, default=None, help="resample to this spacing (m) if x is irregular")
+    p.set_defaults(func=func)
+    return p
 
 
 def _generate(args: argparse.Namespace) -> int:

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hbr import _validate as check
+
 if TYPE_CHECKING:
     from hbr.pavement.data import Pavement
 
@@ -38,7 +40,7 @@ class MeshSpec:
         """'coarse' (tests: seconds), 'default' (minutes; 100 x 30 x 12 on the paper's road), 'paper'
         (200 x 45 x 18 on the paper's road)."""
         if name not in cls.PRESETS:
-            raise ValueError(f"mesh={name!r}: allowed presets {tuple(cls.PRESETS)} or a MeshSpec")
+            raise ValueError(f"mesh must be a preset name {tuple(cls.PRESETS)} or a MeshSpec, got {name!r}")
         dx, dy, n_soil, grading = cls.PRESETS[name]
         above = [2 if (name == "paper" and la.thickness >= 0.2 - 1e-12) else 1 for la in pavement.layers[:-1]]
         return cls(dx, dy, (*above, n_soil), grading)
@@ -85,8 +87,7 @@ class MeshSpec:
             ys = np.linspace(0, pav.width, ny + 1)
             if self.snap_tracks and pav.wheel_tracks:
                 ys = self._snap(ys, pav.wheel_tracks)
-        if not (self.soil_grading >= 1.0 and math.isfinite(self.soil_grading)):
-            raise ValueError(f"soil_grading={self.soil_grading!r}: allowed >= 1")
+        check.number("soil_grading", self.soil_grading, lo=1.0, what="a finite cell-growth ratio >= 1")
         nz = self._nz(pav)
         z = [0.0]
         cells = []  # layer index (top-down) of each cell, top-down

@@ -39,7 +39,7 @@ def build_road(
     check.choice("element", element, ("hex8", "hex20"))
     spec = MeshSpec.preset(mesh, self) if isinstance(mesh, str) else mesh
     if not isinstance(spec, MeshSpec):
-        raise ValueError(f"mesh={mesh!r}: expected a preset name {tuple(MeshSpec.PRESETS)} or a MeshSpec")
+        raise ValueError(f"mesh must be a preset name {tuple(MeshSpec.PRESETS)} or a MeshSpec, got {mesh!r}")
     nx, ny, nz = spec.counts(self)
     xs, ys, zs, cell_layer, planes = spec.grid(self)
     check.choice("boundary", boundary, ("paper", "lysmer"))
