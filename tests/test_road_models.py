@@ -129,3 +129,23 @@ def test_reduced_tol_is_validated_and_reported():
         Scenario.from_dict({"road": {"model": "reduced", "reduced_tol": "tight"}})
     sc = Scenario.from_dict({"road": {"model": "reduced", "reduced_tol": 0.01}})
     assert sc.reduced_tol == 0.01
+
+
+def test_reduced_basis_is_m_orthonormal_and_its_ritz_values_bound_the_road_from_above():
+    """With VᵀMV = I every Ritz value ω² of the basis is at least the FE road's lowest eigenvalue of
+    (K, M) (Courant-Fischer); oracle: scipy's shift-invert Lanczos on the full matrices. A basis that
+    lost M-orthogonality shows Ritz values below it (the default mesh gave ω² down to 0 before the
+    build's eigen-solver was given scaled matrices, rust/src/reduced/basis.rs)."""
+    import scipy.sparse.linalg as sla
+
+    from hbr.road_models import fe_road, reduced_road
+
+    sc = Scenario(road_model="reduced", mesh="coarse")
+    red = reduced_road(sc, sc.bus().system())
+    assert red.report["orthogonality_error"] < 1e-12
+    model = fe_road(sc).model
+    lowest = sla.eigsh(model.stiffness(), k=1, M=model.mass(), sigma=0.0, which="LM")[0][0]
+    omega2 = np.sort(red.arrays["omega2"])
+    assert omega2[0] >= lowest * (1 - 1e-9)
+    # The lowest mode is in the wheel loads' Krylov space: its Ritz value is close above it.
+    assert omega2[0] == pytest.approx(lowest, rel=0.05)

@@ -66,6 +66,7 @@ fn report_dict<'py>(py: Python<'py>, r: &BuildReport) -> PyResult<Bound<'py, PyD
     d.set_item("estimates", r.estimates.clone())?;
     d.set_item("estimate", r.estimate)?;
     d.set_item("static_error", r.static_error)?;
+    d.set_item("orthogonality_error", r.orthogonality_error)?;
     d.set_item("build_s", r.build_s)?;
     d.set_item("factor_s", r.factor_s)?;
     d.set_item("n_solves", r.n_solves)?;

@@ -8,8 +8,9 @@
 //! 2. **Krylov blocks.** V₁ = K⁻¹E, V_{j+1} = K⁻¹M·V_j (the load-dependent Ritz recurrence), each block
 //!    M-orthonormalised against all previous ones (block classical Gram–Schmidt, twice) and within
 //!    itself (eigen-decomposition of its M-Gram matrix, dropping directions the earlier blocks already
-//!    hold). K is factorised once with hbr's sparse Cholesky. The first block makes the static response
-//!    to every wheel-path load exact.
+//!    hold, then once more on the result), the M-orthogonality measured (`orthogonality_error`). K is
+//!    factorised once with hbr's sparse Cholesky. The first block makes the static response to every
+//!    wheel-path load exact.
 //! 3. **A-posteriori estimate.** After block j+1 a probe — a unit footprint load moving along each
 //!    wheel path over the whole road at `probe_speed` — is run on the reduced models of j and of j+1
 //!    blocks (cheap); η_j = max over paths of the relative r.m.s. difference of the deflection under
@@ -33,11 +34,11 @@ use crate::error::{HbrError, Result};
 use crate::fe::surface::{Surface, Weights};
 use crate::memory::Budget;
 use crate::reduced::load_space::{path_loads, surface_rows};
-use crate::reduced::probe::{moving_load_deflection, rel_rms_difference};
+use crate::reduced::probe::{modal, moving_load_deflection, rel_rms_difference};
 use crate::sparse::{linear_combination, Ordering, SparseCholesky};
 
 /// Bumped whenever the method changes what a basis contains (caches keyed on it rebuild).
-pub const MODEL_VERSION: u32 = 1;
+pub const MODEL_VERSION: u32 = 2;
 
 /// Where tyres load the road: every contact of a pass must run on one of these (its lateral position
 /// y, m, and its footprint).
@@ -151,6 +152,9 @@ pub struct BuildReport {
     /// Largest relative error of the static deflection under sampled footprints, reduced vs full
     /// (independent solves with the full factor; NaN when the recurrence was shifted).
     pub static_error: f64,
+    /// Largest entry of |VᵀMV − I| measured within each block and between consecutive blocks (the
+    /// basis V is meant to be M-orthonormal; round-off level, ~1e-13, when it is).
+    pub orthogonality_error: f64,
     pub build_s: f64,
     pub factor_s: f64,
     pub n_solves: usize,
@@ -262,13 +266,65 @@ fn sparse_times(a: &SparseColMat<usize, f64>, x: MatRef<'_, f64>, y: &mut Mat<f6
     });
 }
 
-/// Eigenvalues (ascending) and eigenvectors of a symmetric matrix (its lower triangle).
-pub(super) fn eigen(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>)> {
-    let evd = a.self_adjoint_eigen(Side::Lower).map_err(|e| {
-        HbrError::invalid("reduced K", format!("eigen-decomposition failed: {e:?}"))
-    })?;
+/// Eigenvalues (ascending) and eigenvectors of a symmetric matrix (its lower triangle); `what` names
+/// the matrix in errors.
+///
+/// The matrix is scaled to a largest entry of 1 first: faer's dense symmetric eigen-solver (0.24)
+/// works to an absolute tolerance, so on a matrix with small entries — the M-Gram matrix of a Krylov
+/// block is ~1e-11 (kg·m² per unit load²) on the `default` mesh — it returns eigenvalues and
+/// eigenvectors wrong by ~1e-16 absolute, i.e. relatively by 1e-4 and worse (measured in the tests:
+/// 5e-4 of the largest entry at 1e-11). The blocks built on such vectors were not M-orthonormal,
+/// and the reduced K showed spurious Ritz values near zero.
+pub(super) fn eigen(a: MatRef<'_, f64>, what: &str) -> Result<(Vec<f64>, Mat<f64>)> {
+    let n = a.nrows();
+    let scale = (0..n)
+        .flat_map(|j| (j..n).map(move |i| (i, j)))
+        .map(|(i, j)| a[(i, j)].abs())
+        .fold(0.0f64, f64::max);
+    if !scale.is_finite() {
+        return Err(HbrError::invalid(what, "contains NaN or inf"));
+    }
+    if scale == 0.0 {
+        return Ok((vec![0.0; n], Mat::identity(n, n)));
+    }
+    let scaled = Mat::from_fn(n, n, |i, j| a[(i, j)] / scale);
+    let evd = scaled
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| HbrError::invalid(what, format!("eigen-decomposition failed: {e:?}")))?;
     let s = evd.S().column_vector();
-    Ok(((0..a.nrows()).map(|i| s[i]).collect(), evd.U().to_owned()))
+    Ok(((0..n).map(|i| s[i] * scale).collect(), evd.U().to_owned()))
+}
+
+/// Largest entry of |XᵀY − I| (X = Y: `identity`) or |XᵀY| (X ≠ Y) for the M-orthogonality check,
+/// with Y = M·X or M·(another block).
+fn gram_deviation(x: MatRef<'_, f64>, y: MatRef<'_, f64>, identity: bool) -> f64 {
+    let g = x.transpose() * y;
+    let mut worst = 0.0f64;
+    for j in 0..g.ncols() {
+        for i in 0..g.nrows() {
+            let target = if identity && i == j { 1.0 } else { 0.0 };
+            worst = worst.max((g[(i, j)] - target).abs());
+        }
+    }
+    worst
+}
+
+/// M-orthonormalise the columns of `r` (with `mr` = M·r) among themselves: the eigen-decomposition of
+/// their M-Gram matrix, directions below `drop` of `reference` (an M-norm² of the block before it was
+/// orthogonalised against the earlier blocks) dropped. Returns the new block and M times it (empty when
+/// nothing is left).
+fn orthonormalise_block(
+    r: MatRef<'_, f64>,
+    mr: MatRef<'_, f64>,
+    reference: f64,
+) -> Result<(Mat<f64>, Mat<f64>)> {
+    let g = r.transpose() * mr;
+    let (d, q) = eigen(g.as_ref(), "the M-Gram matrix of a Krylov block")?;
+    let keep: Vec<usize> = (0..d.len()).filter(|&i| d[i] > 1e-10 * reference).collect();
+    let scale = Mat::from_fn(q.nrows(), keep.len(), |i, j| {
+        q[(i, keep[j])] / d[keep[j]].sqrt()
+    });
+    Ok((r * scale.as_ref(), mr * scale.as_ref()))
 }
 
 /// Build the reduced basis of the road (M, C, K on the free DOFs, full symmetric storage; its top
@@ -367,6 +423,7 @@ pub fn build_basis(
     let mut estimates = Vec::new();
     let mut previous: Option<Vec<Vec<f64>>> = None;
     let mut mb = Mat::<f64>::zeros(n, 0);
+    let mut ortho_error = 0.0f64;
     for block in 0..opts.max_blocks {
         if cancel
             .as_ref()
@@ -406,19 +463,20 @@ pub fn build_basis(
                 sparse_times(m, r.as_ref(), &mut mr);
             }
         }
-        let g = r.transpose() * mr.as_ref();
-        let (d, q) = eigen(g.as_ref())?;
-        let keep: Vec<usize> = (0..d.len()).filter(|&i| d[i] > 1e-10 * pre).collect();
-        if keep.is_empty() {
+        let (b, mb1) = orthonormalise_block(r.as_ref(), mr.as_ref(), pre)?;
+        drop((r, mr));
+        if b.ncols() == 0 {
             break; // the Krylov space is invariant: the basis is exact for these loads
         }
-        let scale = Mat::from_fn(q.nrows(), keep.len(), |i, j| {
-            q[(i, keep[j])] / d[keep[j]].sqrt()
-        });
-        let b = r.as_ref() * scale.as_ref();
-        drop(r);
-        mb = mr.as_ref() * scale.as_ref();
-        drop(mr);
+        // Once more on the result (its Gram matrix is I up to round-off amplified by the first pass's
+        // smallest kept directions): M-orthonormal to round-off.
+        let (b, mb1) = orthonormalise_block(b.as_ref(), mb1.as_ref(), 1.0)?;
+        ortho_error = ortho_error.max(gram_deviation(b.as_ref(), mb1.as_ref(), true));
+        if let Some(&last) = block_sizes.last() {
+            let prev = v.as_ref().subcols(v.ncols() - last, last);
+            ortho_error = ortho_error.max(gram_deviation(prev, mb1.as_ref(), false));
+        }
+        mb = mb1;
         // Extend the reduced K and C by the new block.
         let mut kb = Mat::<f64>::zeros(n, 0);
         sparse_times(k, b.as_ref(), &mut kb);
@@ -448,13 +506,13 @@ pub fn build_basis(
         block_sizes.push(nb_new - old);
         // The estimate: the moving-load probe on each path with this basis vs the previous one.
         let vs = Mat::from_fn(surface_dofs.len(), nb_new, |i, j| v[(surface_dofs[i], j)]);
+        let reduced = modal(kr.as_ref(), cr.as_ref())?;
         let h = loads
             .iter()
             .zip(paths)
             .map(|(l, p)| {
                 moving_load_deflection(
-                    kr.as_ref(),
-                    cr.as_ref(),
+                    &reduced,
                     vs.as_ref(),
                     &l.band,
                     &local,
@@ -483,8 +541,28 @@ pub fn build_basis(
     drop(mb);
 
     // Diagonal form: Kr = Φ Λ Φᵀ; Ψ = V Φ on the surface rows.
-    let (lam, phi) = eigen(kr.as_ref())?;
+    let (lam, phi) = eigen(kr.as_ref(), "the reduced K")?;
     let nb = lam.len();
+    // With VᵀMV = I every Ritz value is at least the road's lowest ω² (> 0 for a supported road, the
+    // recurrence's shift making up for a free one); one at round-off level of the largest means the
+    // basis is not M-orthonormal or the road has a near-mechanism. Refuse rather than hide it.
+    let lam_max = lam.last().copied().unwrap_or(0.0).max(f64::MIN_POSITIVE);
+    let floor = 1e-10 * lam_max;
+    if let Some(&bad) = lam
+        .iter()
+        .find(|&&l| l <= floor && !(opts.shift > 0.0 && l.abs() <= floor))
+    {
+        return Err(HbrError::Simulation {
+            step: 0,
+            time: 0.0,
+            message: format!(
+                "the reduced road's basis has a Ritz value omega^2 = {bad:.3e} (rad/s)^2, at most \
+                 1e-10 of the largest ({lam_max:.3e}): a mode without stiffness (an unsupported body \
+                 or an interface without stiffness) or a basis that lost M-orthogonality (measured \
+                 |V^T M V - I| = {ortho_error:.1e})"
+            ),
+        });
+    }
     let cphi = cr.as_ref() * phi.as_ref();
     let ct = phi.transpose() * cphi.as_ref();
     let dmax = (0..nb).map(|i| ct[(i, i)].abs()).fold(0.0f64, f64::max);
@@ -509,7 +587,11 @@ pub fn build_basis(
     for i in 0..ns {
         psi.extend((0..nb).map(|j| psi_m[(i, j)]));
     }
-    let omega2: Vec<f64> = lam.iter().map(|&l| l.max(0.0)).collect();
+    // A free road's rigid-body modes (shifted recurrence): exactly zero, not round-off.
+    let omega2: Vec<f64> = lam
+        .iter()
+        .map(|&l| if l.abs() <= floor { 0.0 } else { l })
+        .collect();
     let mut basis = ReducedBasis {
         omega2,
         damping,
@@ -561,6 +643,7 @@ pub fn build_basis(
         estimate: estimates.last().copied().unwrap_or(f64::NAN),
         estimates,
         static_error,
+        orthogonality_error: ortho_error,
         build_s: t_start.elapsed().as_secs_f64(),
         factor_s: factor.factor_seconds(),
         n_solves,

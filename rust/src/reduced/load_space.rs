@@ -6,12 +6,12 @@
 
 use std::collections::HashMap;
 
-use faer::{Mat, Side};
+use faer::Mat;
 
 use crate::dynamics::road::Footprint;
 use crate::error::{HbrError, Result};
 use crate::fe::surface::{footprint_weights, Surface, Weights};
-use crate::reduced::basis::WheelPath;
+use crate::reduced::basis::{eigen, WheelPath};
 
 /// Break points of the footprint's weights along x and three points between each pair.
 fn sample_positions(xs: &[f64], fp: &Footprint) -> Vec<f64> {
@@ -77,11 +77,7 @@ pub(super) fn path_loads(surface: &Surface, path: &WheelPath) -> Result<PathLoad
             }
         }
     }
-    let evd = gram
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| HbrError::invalid("wheel path", format!("load space: {e:?}")))?;
-    let s = evd.S().column_vector();
-    let u = evd.U();
+    let (s, u) = eigen(gram.as_ref(), "the load space's Gram matrix")?;
     let top = (0..nbnd).map(|i| s[i]).fold(0.0f64, f64::max);
     let keep: Vec<usize> = (0..nbnd).filter(|&i| s[i] > 1e-10 * top).collect();
     let mut vectors = Vec::with_capacity(nbnd * keep.len());

@@ -10,14 +10,31 @@ use crate::error::{HbrError, Result};
 use crate::fe::surface::{footprint_weights, Surface};
 use crate::reduced::basis::{eigen, WheelPath};
 
+/// A reduced model (Kr, Cr) in M-orthonormal coordinates in its modal form: ω² (ascending), the
+/// eigenvectors Φ of Kr, and the modal diagonal of Cr (non-proportional damping enters by it).
+pub(super) struct Modal {
+    lam: Vec<f64>,
+    phi: Mat<f64>,
+    c: Vec<f64>,
+}
+
+/// The modal form of (Kr, Cr), once per basis size for every path's probe.
+pub(super) fn modal(kr: MatRef<'_, f64>, cr: MatRef<'_, f64>) -> Result<Modal> {
+    let (lam, phi) = eigen(kr, "the reduced K")?;
+    let cphi = cr * phi.as_ref();
+    let c = (0..lam.len())
+        .map(|k| (0..lam.len()).map(|i| phi[(i, k)] * cphi[(i, k)]).sum())
+        .collect();
+    Ok(Modal { lam, phi, c })
+}
+
 /// The probe of the a-posteriori estimate: the downward deflection (m) under a unit footprint load
 /// (1 N) moving at `speed` along `path` over the whole road, Newmark average acceleration with step
-/// `dt`, on the reduced model (Kr, Cr) in M-orthonormal coordinates whose surface rows are `vs`
-/// (rows of basis-row index, n_s × n_b). Non-proportional damping enters by its modal diagonal.
+/// `dt`, on the reduced model `modal` whose surface rows (before the modal transformation) are `vs`
+/// (rows of basis-row index, n_s × n_b).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn moving_load_deflection(
-    kr: MatRef<'_, f64>,
-    cr: MatRef<'_, f64>,
+    modal: &Modal,
     vs: MatRef<'_, f64>,
     rows: &[usize],
     surface: &Surface,
@@ -25,12 +42,8 @@ pub(super) fn moving_load_deflection(
     speed: f64,
     dt: f64,
 ) -> Result<Vec<f64>> {
-    let (lam, phi) = eigen(kr)?;
+    let Modal { lam, phi, c } = modal;
     let nb = lam.len();
-    let cphi = cr * phi.as_ref();
-    let c: Vec<f64> = (0..nb)
-        .map(|k| (0..nb).map(|i| phi[(i, k)] * cphi[(i, k)]).sum())
-        .collect();
     // Ψ on the rows the path loads.
     let band = Mat::from_fn(rows.len(), vs.ncols(), |i, j| vs[(rows[i], j)]);
     let psi = band.as_ref() * phi.as_ref();

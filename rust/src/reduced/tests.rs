@@ -325,10 +325,12 @@ fn dense_damping_and_off_path_contacts() {
 fn build_refuses_bad_input() {
     let fe = model(false);
     let ordering = Ordering::Amd;
-    let paths = [WheelPath {
-        y: 1.5,
+    // Three paths: 75 vectors per block, so the blocks' Gram matrices take the eigen-solver's
+    // divide-and-conquer branch (n >= 64), where the scale mattered.
+    let paths = [0.75, 1.5, 2.25].map(|y| WheelPath {
+        y,
         footprint: FOOTPRINT,
-    }];
+    });
     let (m, c, k, s) = (
         fe.mass().unwrap(),
         fe.damping().unwrap(),
@@ -367,4 +369,119 @@ fn build_refuses_bad_input() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("outside the road's width"), "{e}");
+}
+
+/// The dense symmetric eigen-decomposition the build uses (block orthonormalisation, the diagonal
+/// form, the probe) is accurate relative to the matrix, whatever its scale: a Krylov block's M-Gram
+/// matrix is ~1e-11 on the `default` mesh. Oracle: a matrix QΛQᵀ with known Λ (two clusters, 1e-9 and
+/// 1e-3 relative, as near-dependent and independent load responses give) at scales 1e-14..1e6.
+#[test]
+fn eigen_is_accurate_at_any_scale() {
+    use faer::Mat;
+    let n = 204;
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    };
+    let q = Mat::from_fn(n, n, |_, _| rnd()).qr().compute_Q();
+    let truth: Vec<f64> = (0..n)
+        .map(|i| match i < n / 2 {
+            true => 1e-9 * (1 + i) as f64,
+            false => 1e-3 * (1 + i - n / 2) as f64,
+        })
+        .collect();
+    let top = truth[n - 1];
+    for scale in [1e6, 1.0, 1e-6, 1e-11, 1e-14] {
+        let a = Mat::from_fn(n, n, |i, j| {
+            scale
+                * (0..n)
+                    .map(|k| q[(i, k)] * truth[k] * q[(j, k)])
+                    .sum::<f64>()
+        });
+        let (d, u) = crate::reduced::basis::eigen(a.as_ref(), "test").unwrap();
+        // Eigenvalues (ascending) and the diagonalisation UᵀAU, relative to the largest eigenvalue.
+        let value_error = d
+            .iter()
+            .zip(&truth)
+            .map(|(x, t)| (x - scale * t).abs())
+            .fold(0.0f64, f64::max)
+            / (scale * top);
+        let r = u.transpose() * &a * &u;
+        let off_diagonal = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .filter(|&(i, j)| i != j)
+            .map(|(i, j)| r[(i, j)].abs())
+            .fold(0.0f64, f64::max)
+            / (scale * top);
+        assert!(
+            value_error < 1e-13 && off_diagonal < 1e-13,
+            "scale {scale:e}: eigenvalue error {value_error:.2e}, off-diagonal {off_diagonal:.2e}"
+        );
+    }
+}
+
+/// Multiplying K by s leaves the Krylov space (K⁻¹E, K⁻¹M·V, ...) unchanged and multiplies every Ritz
+/// value by s exactly: the basis must stay M-orthonormal and give s·ω² when its Gram matrices are 1e-12
+/// times smaller (a stiff road; the `default` mesh's blocks are that small). Before the eigen-solver
+/// was given scaled matrices, the stiff build lost M-orthogonality (spurious ω² near zero).
+#[test]
+fn ritz_values_scale_with_the_stiffness() {
+    let fe = model(false);
+    let ordering = Ordering::nested_dissection(fe.node_xyz(), &fe.free_dof_node()).unwrap();
+    let (m, c, k) = (
+        fe.mass().unwrap(),
+        fe.damping().unwrap(),
+        fe.stiffness().unwrap(),
+    );
+    let s = 1e6;
+    let k_stiff = crate::sparse::linear_combination(&[(&k, s)], "s K").unwrap();
+    // Three paths: 75 vectors per block, so the blocks' Gram matrices take the eigen-solver's
+    // divide-and-conquer branch (n >= 64), where the scale mattered.
+    let paths = [0.75, 1.5, 2.25].map(|y| WheelPath {
+        y,
+        footprint: FOOTPRINT,
+    });
+    // A fixed number of blocks (the estimate, a dynamic quantity, differs between the two roads).
+    let opts = BasisOptions {
+        tol: 1e-6,
+        max_blocks: 4,
+        ..Default::default()
+    };
+    let build = |k| {
+        build_basis(
+            &m,
+            &c,
+            k,
+            &fe.surface(),
+            &paths,
+            &ordering,
+            &opts,
+            None,
+            None,
+        )
+        .unwrap()
+    };
+    let (soft, stiff) = (build(&k), build(&k_stiff));
+    for b in [&soft, &stiff] {
+        assert!(
+            b.report.orthogonality_error < 1e-11,
+            "|VtMV - I| = {:.2e}",
+            b.report.orthogonality_error
+        );
+        assert!(b.report.static_error < 1e-9, "{}", b.report.static_error);
+    }
+    assert_eq!(soft.n_basis(), stiff.n_basis());
+    let worst = soft
+        .omega2
+        .iter()
+        .zip(&stiff.omega2)
+        .map(|(a, b)| (b / (s * a) - 1.0).abs())
+        .fold(0.0f64, f64::max);
+    assert!(
+        worst < 1e-8,
+        "Ritz values: stiff / (s soft) - 1 up to {worst:.2e}"
+    );
 }
