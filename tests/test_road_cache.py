@@ -78,6 +78,27 @@ def _one_line(err: str) -> str:
     return lines[0]
 
 
+def test_a_basis_read_once_is_reused_in_the_process_while_its_file_is_unchanged(monkeypatch):
+    road = _road()
+    key = road.report["key"]
+    first = road_cache.load(key)
+    reads = []
+    real = np.load
+    monkeypatch.setattr(np, "load", lambda *a, **k: reads.append(a) or real(*a, **k))
+    again = road_cache.load(key)
+    assert reads == [] and again[0] is first[0]  # the same arrays, the file not read again
+    assert not again[0]["psi"].flags.writeable  # shared: read-only
+    # A file replaced since (a rebuild by another process: a new file renamed onto the key) is read.
+    arrays = {k: np.array(v) for k, v in first[0].items()}
+    arrays["omega2"] = arrays["omega2"] * 2.0
+    road_cache.save(key, arrays, {k: v for k, v in first[1].items() if k not in ("checksum", "key")})
+    third = road_cache.load(key)
+    assert len(reads) == 1 and np.array_equal(third[0]["omega2"], arrays["omega2"])
+    # A removed file is not served from memory.
+    _file(road).unlink()
+    assert road_cache.load(key) is None
+
+
 def test_a_truncated_file_is_rejected_and_rebuilt(caplog):
     road = _road()
     path = _file(road)

@@ -78,11 +78,33 @@ def _reject(path: Path, why: str) -> None:
         path.unlink()
 
 
-def load(key: str) -> tuple[dict[str, np.ndarray], dict] | None:
-    """The cached arrays and metadata for ``key``, or None when absent or unusable (then reported)."""
-    path = _path(key)
-    if not path.is_file():
+#: Bases read in this process, by file: (the file's identity when read, arrays, metadata). A campaign
+#: or a study runs many passes on one road: each finds its basis here instead of reading and
+#: checksumming the file again (~5 ms on the coarse mesh, ~0.3 s on the default one). The entry is used
+#: only while the file is the one read (same inode, size and modification time): a file replaced,
+#: rebuilt, truncated or removed since is read (and checked) again. The few most recent are kept.
+_MEMO: dict[str, tuple[tuple[int, int, int], dict[str, np.ndarray], dict]] = {}
+_MEMO_SIZE = 2
+
+
+def _identity(path: Path) -> tuple[int, int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
         return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def load(key: str) -> tuple[dict[str, np.ndarray], dict] | None:
+    """The cached arrays and metadata for ``key``, or None when absent or unusable (then reported).
+    The arrays are read-only (a basis read once in the process is shared by the passes that use it)."""
+    path = _path(key)
+    ident = _identity(path)
+    if ident is None or not path.is_file():
+        return None
+    hit = _MEMO.get(str(path))
+    if hit is not None and hit[0] == ident:
+        return hit[1], hit[2]
     try:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["_meta"]))
@@ -96,6 +118,12 @@ def load(key: str) -> tuple[dict[str, np.ndarray], dict] | None:
     if meta.get("checksum") != _checksum(arrays):
         _reject(path, "fails its checksum (corrupted)")
         return None
+    for a in arrays.values():
+        a.flags.writeable = False
+    _MEMO.pop(str(path), None)
+    _MEMO[str(path)] = (ident, arrays, meta)
+    while len(_MEMO) > _MEMO_SIZE:
+        _MEMO.pop(next(iter(_MEMO)))
     return arrays, meta
 
 

@@ -6,6 +6,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMetho
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::{Arc, Mutex};
 
 use crate::dynamics::{Footprint, PassOptions};
 use crate::reduced::{
@@ -233,15 +234,76 @@ fn basis_of(d: &Bound<'_, PyDict>) -> PyResult<ReducedBasis> {
     Ok(b)
 }
 
+/// The arrays of a basis dict, in [`basis_of`]'s order.
+const BASIS_KEYS: [&str; 8] = [
+    "omega2",
+    "damping",
+    "psi",
+    "surface_x",
+    "surface_y",
+    "surface_cells",
+    "surface_dofs",
+    "paths",
+];
+
+/// A basis converted in this process, with the Python arrays it was converted from (held, so they
+/// stay alive and their identity cannot pass to other arrays).
+struct Converted {
+    arrays: Vec<Py<PyAny>>,
+    basis: Arc<ReducedBasis>,
+}
+
+/// The most recent conversions. A campaign runs many passes on one basis (the Python cache hands each
+/// the same read-only arrays): converting and checking it once instead of per pass saves copying the
+/// basis (~70 MB on the default mesh, tens of ms) from every pass.
+static CONVERTED: Mutex<Vec<Converted>> = Mutex::new(Vec::new());
+const CONVERTED_KEPT: usize = 2;
+
+/// The basis of a pass's dict: the one converted earlier from the very same arrays when they are
+/// read-only (they cannot have changed since), else converted (and checked) now.
+fn basis_for_pass(d: &Bound<'_, PyDict>) -> PyResult<Arc<ReducedBasis>> {
+    let arrays = BASIS_KEYS
+        .iter()
+        .map(|k| get(d, k))
+        .collect::<PyResult<Vec<_>>>()?;
+    let mut frozen = true;
+    for a in &arrays {
+        let writeable = a
+            .getattr("flags")
+            .and_then(|f| f.getattr("writeable"))
+            .and_then(|w| w.extract::<bool>());
+        frozen &= matches!(writeable, Ok(false));
+    }
+    if !frozen {
+        return Ok(Arc::new(basis_of(d)?));
+    }
+    let mut memo = CONVERTED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(c) = memo
+        .iter()
+        .find(|c| c.arrays.iter().zip(&arrays).all(|(held, a)| held.bind(a.py()).is(a)))
+    {
+        return Ok(c.basis.clone());
+    }
+    let basis = Arc::new(basis_of(d)?);
+    memo.push(Converted {
+        arrays: arrays.into_iter().map(Bound::unbind).collect(),
+        basis: basis.clone(),
+    });
+    if memo.len() > CONVERTED_KEPT {
+        memo.remove(0);
+    }
+    Ok(basis)
+}
+
 /// The reduced road of a pass from its dict: the basis arrays plus optional "record" (basis rows kept
 /// over time) and "q0" (initial coordinates: the static preload).
 pub(crate) fn reduced_road(d: &Bound<'_, PyDict>) -> PyResult<ReducedRoad> {
-    let basis = basis_of(d)?;
+    let basis = basis_for_pass(d)?;
     let record: Vec<usize> = match d.get_item("record")? {
         Some(r) => r.extract()?,
         None => Vec::new(),
     };
-    let mut road = ReducedRoad::new(std::sync::Arc::new(basis), record).map_err(super::to_py)?;
+    let mut road = ReducedRoad::new(basis, record).map_err(super::to_py)?;
     if let Some(q0) = d.get_item("q0")? {
         let q0 = q0.extract::<PyReadonlyArray1<f64>>()?.as_array().to_vec();
         road.set_initial_coordinates(q0).map_err(super::to_py)?;
