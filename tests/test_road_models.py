@@ -149,3 +149,32 @@ def test_reduced_basis_is_m_orthonormal_and_its_ritz_values_bound_the_road_from_
     assert omega2[0] >= lowest * (1 - 1e-9)
     # The lowest mode is in the wheel loads' Krylov space: its Ritz value is close above it.
     assert omega2[0] == pytest.approx(lowest, rel=0.05)
+
+
+def test_the_core_reuses_a_converted_basis_only_for_the_same_read_only_arrays():
+    """The core converts a basis once per set of read-only arrays (a campaign's passes share them); other
+    arrays — a changed copy, or writeable arrays — are converted again: each pass runs on its own basis."""
+    from hbr import _core
+    from hbr.road_models import reduced_road
+
+    sc = Scenario(road_model="reduced", mesh="coarse", speed_kmh=36.0)
+    reduced_road(sc, sc.bus().system())  # built (or found) ...
+    red = reduced_road(sc, sc.bus().system())  # ... and read from the cache
+    vehicle = sc.bus().system().core_dict(x0=20.0, speed=sc.speed, y0=red.y_centre)
+    args = ([vehicle], -1.0, 0.05, np.zeros((2, 4000)), 1e-3, 0.25, 0.5, 300)
+
+    def deflection(data):
+        out, _ = _core.simulate_pass(*args, road="reduced", road_data=data)
+        return np.array(out[0]["road_deflection"])
+
+    data = red.core_data()
+    assert not data["psi"].flags.writeable  # from the cache: shared and read-only
+    first, again = deflection(data), deflection(red.core_data())
+    assert np.array_equal(first, again)
+    softer = dict(data, omega2=data["omega2"] / 2.0)  # a different (writeable) array
+    soft = deflection(softer)
+    assert np.abs(soft).max() > 1.2 * np.abs(first).max()
+    softer["omega2"] = softer["omega2"].copy()
+    softer["omega2"].flags.writeable = False
+    assert np.array_equal(deflection(softer), soft)
+    assert np.array_equal(deflection(data), first)

@@ -278,10 +278,12 @@ fn basis_for_pass(d: &Bound<'_, PyDict>) -> PyResult<Arc<ReducedBasis>> {
         return Ok(Arc::new(basis_of(d)?));
     }
     let mut memo = CONVERTED.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(c) = memo
-        .iter()
-        .find(|c| c.arrays.iter().zip(&arrays).all(|(held, a)| held.bind(a.py()).is(a)))
-    {
+    if let Some(c) = memo.iter().find(|c| {
+        c.arrays
+            .iter()
+            .zip(&arrays)
+            .all(|(held, a)| held.bind(a.py()).is(a))
+    }) {
         return Ok(c.basis.clone());
     }
     let basis = Arc::new(basis_of(d)?);
