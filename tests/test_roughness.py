@@ -576,7 +576,8 @@ def test_iri_refuses_coarse_sampling_instead_of_returning_nan():
 
 def test_sizes_and_exponents_that_cannot_be_computed_are_refused_by_name():
     with pytest.raises(
-        MemoryError, match=r"^a profile of length 1e\+12 m at dx 0.05 m needs .* GB .*shorten length"
+        MemoryError,
+        match=r"^out of memory: a profile of length 1e\+12 m at dx 0.05 m would need .* GB .*shorten length",
     ):
         r.iso8608("B", 1e12, 0.05)
     with pytest.raises(ValueError, match=r"^waviness must be a PSD exponent in \(0, 10\], got 1e\+300"):

@@ -13,6 +13,12 @@ class SimulationError(HbrCoreError): ...
 def build_info() -> dict[str, str | int | bool]:
     """Versions of hbr and its crates, rayon thread count, whether faer's parallel path is on."""
 
+def available_memory() -> int | None:
+    """MemAvailable of /proc/meminfo in bytes (None where there is no such file)."""
+
+def check_memory(what: str, need: float, remedy: str, limit: int | None = None) -> None:
+    """Raise MemoryError when ``need`` bytes exceed ``limit`` (default MemAvailable)."""
+
 # --- time stepping (rust/src/bindings/dynamics.rs) ----------------------------------------------------
 
 class _VehicleFootprints(TypedDict, total=False):

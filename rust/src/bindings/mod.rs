@@ -62,6 +62,29 @@ fn build_info(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// available_memory() -> int | None: MemAvailable in bytes, the core's one reader.
+#[pyfunction]
+fn available_memory() -> Option<usize> {
+    crate::memory::available_bytes()
+}
+
+/// check_memory(what, need, remedy, limit=None): raise MemoryError when `need` bytes exceed `limit`
+/// (default MemAvailable), with the core's one message (sizes, where the budget comes from, remedy).
+#[pyfunction]
+#[pyo3(signature = (what, need, remedy, limit=None))]
+fn check_memory(what: &str, need: f64, remedy: &str, limit: Option<usize>) -> PyResult<()> {
+    let Some(budget) = crate::memory::Budget::new(limit) else {
+        return Ok(());
+    };
+    // A size computed in floating point from user input may exceed usize: it cannot fit either.
+    let need = if need.is_finite() && need < usize::MAX as f64 {
+        need.max(0.0) as usize
+    } else {
+        usize::MAX
+    };
+    budget.check(what, need, remedy).map_err(to_py)
+}
+
 #[pymodule]
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -70,6 +93,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FactorizationError", py.get_type::<FactorizationError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add_function(wrap_pyfunction!(build_info, m)?)?;
+    m.add_function(wrap_pyfunction!(available_memory, m)?)?;
+    m.add_function(wrap_pyfunction!(check_memory, m)?)?;
     dynamics::register(m)?;
     batch::register(m)?;
     fe::register(m)?;
