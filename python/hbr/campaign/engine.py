@@ -1,7 +1,10 @@
 """Engines: where a campaign's chunks run. Each hands chunks of run numbers to
-:func:`hbr.campaign.worker.run_chunk` and yields their tables as they complete; the runner alone writes
-the store. A run's rows depend on its number and the spec only, so every engine and worker count gives
-the same rows, bit for bit.
+:func:`hbr.campaign.worker.write_chunk`, which simulates them and writes their rows into the store in
+the worker process, and yields a :class:`~hbr.campaign.worker.ChunkDone` per chunk as it completes: the
+parent process only counts (results are not sent back through it). A Dask cluster whose workers run on
+other machines returns the tables instead (the store is on this one), and the runner writes them. A
+run's rows depend on its number and the spec only, so every engine and worker count gives the same
+rows, bit for bit.
 
 - ``"inprocess"``: this process, one chunk after another (``workers=1``).
 - ``"local"``: a pool of ``workers`` processes on this machine (started with "spawn": no state forked
@@ -15,10 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-import pyarrow as pa
-
 from hbr.campaign.spec import Campaign
-from hbr.campaign.worker import run_chunk
+from hbr.campaign.worker import ChunkDone, run_chunk, write_chunk
 
 __all__ = ["ENGINES", "make_engine", "InProcessEngine", "LocalPoolEngine", "DaskEngine"]
 
@@ -38,13 +39,18 @@ class InProcessEngine:
     def __exit__(self, *exc: object) -> None:
         return None
 
-    def map(self, campaign: Campaign, chunks: Chunks, history_dir: str | None) -> Iterator[pa.Table]:
+    def map(
+        self, campaign: Campaign, chunks: Chunks, store_path: str, history_dir: str | None
+    ) -> Iterator[ChunkDone]:
         for runs in chunks:
-            yield run_chunk(campaign, runs, history_dir)
+            yield write_chunk(campaign, runs, store_path, history_dir)
 
 
 class LocalPoolEngine:
-    """Chunks run on a pool of ``workers`` local processes."""
+    """Chunks run on ``workers`` local processes: this one and a pool of ``workers - 1`` (started with
+    "spawn"). This process takes chunks too while the pool starts (importing hbr in a fresh process
+    takes about a second) and whenever it has nothing to collect: a worker started from scratch would
+    leave a core idle that long."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -54,22 +60,42 @@ class LocalPoolEngine:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(self.workers - 1, mp_context=multiprocessing.get_context("spawn"))
         return self
 
     def __exit__(self, *exc: object) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def map(self, campaign: Campaign, chunks: Chunks, history_dir: str | None) -> Iterator[pa.Table]:
-        from concurrent.futures import as_completed
+    def map(
+        self, campaign: Campaign, chunks: Chunks, store_path: str, history_dir: str | None
+    ) -> Iterator[ChunkDone]:
+        from collections import deque
+        from concurrent.futures import FIRST_COMPLETED, wait
 
-        futures = [self._pool.submit(run_chunk, campaign, runs, history_dir) for runs in chunks]
+        todo = deque(chunks)
+        # Two chunks in flight per pool process: one running, one queued behind it.
+        depth = 2 * (self.workers - 1)
+        running: set = set()
         try:
-            for fut in as_completed(futures):
-                yield fut.result()
+            while todo or running:
+                while todo and len(running) < depth:
+                    running.add(
+                        self._pool.submit(write_chunk, campaign, todo.popleft(), store_path, history_dir)
+                    )
+                done = {f for f in running if f.done()}
+                if not done and todo:
+                    # Nothing to collect: this process runs a chunk itself (the last one of the queue,
+                    # so that the pool keeps the order of the others).
+                    yield write_chunk(campaign, todo.pop(), store_path, history_dir)
+                    continue
+                if not done:
+                    done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    running.discard(fut)
+                    yield fut.result()
         finally:
-            for fut in futures:
+            for fut in running:
                 fut.cancel()
 
 
@@ -82,6 +108,8 @@ class DaskEngine:
         self.scheduler = scheduler
         self._client = client
         self._owned: list[object] = []
+        #: every worker runs on this machine (it writes the store itself)
+        self.local = False
 
     def __enter__(self) -> DaskEngine:
         try:
@@ -100,24 +128,53 @@ class DaskEngine:
                 self._owned.append(cluster)
                 self._client = Client(cluster)
             self._owned.insert(0, self._client)
-        self.workers = len(self._client.scheduler_info().get("workers", {})) or self.workers
+        addresses = list(self._client.scheduler_info().get("workers", {}))
+        self.workers = len(addresses) or self.workers
+        self.local = bool(addresses) and all(_on_this_machine(a) for a in addresses)
         return self
 
     def __exit__(self, *exc: object) -> None:
         for obj in self._owned:
             obj.close()
 
-    def map(self, campaign: Campaign, chunks: Chunks, history_dir: str | None) -> Iterator[pa.Table]:
+    def map(
+        self, campaign: Campaign, chunks: Chunks, store_path: str, history_dir: str | None
+    ) -> Iterator[ChunkDone]:
         from dask.distributed import as_completed
 
         client = self._client
         [spec] = client.scatter([campaign], broadcast=True)
-        futures = [client.submit(run_chunk, spec, runs, history_dir, pure=False) for runs in chunks]
+        if self.local:
+            futures = [
+                client.submit(write_chunk, spec, runs, store_path, history_dir, pure=False) for runs in chunks
+            ]
+        else:
+            futures = [client.submit(_remote_chunk, spec, runs, pure=False) for runs in chunks]
         try:
             for fut in as_completed(futures):
                 yield fut.result()
         finally:
             client.cancel(futures)
+
+
+def _remote_chunk(campaign: Campaign, runs: list[int]) -> ChunkDone:
+    """A chunk on a worker of another machine: its table goes back to the runner, which writes it (no
+    histories: their directory is on this machine)."""
+    return ChunkDone(list(runs), run_chunk(campaign, runs, None))
+
+
+def _on_this_machine(address: str) -> bool:
+    """Whether a Dask worker's address (``tcp://host:port``) is on this machine (it can write the store)."""
+    import socket
+    from urllib.parse import urlparse
+
+    host = urlparse(address).hostname or ""
+    if host in ("localhost", "127.0.0.1", "::1", socket.gethostname()):
+        return True
+    try:
+        return host in socket.gethostbyname_ex(socket.gethostname())[2]
+    except OSError:
+        return False
 
 
 def make_engine(engine: str = "local", workers: int = 1, scheduler: str | None = None, client=None):

@@ -80,14 +80,21 @@ def _execute(campaign: Campaign, store: Store, engine: _EngineChoice, progress: 
         eng = engine.make()
         with eng, progress_bar(campaign.runs, len(done), enabled=progress) as bar:
             any_success = bool(done) and len(store.failures()) < len(done)
-            for table in eng.map(campaign, _chunks(missing, campaign.chunk, eng.workers), history_dir):
-                errors = table.column("error").to_pylist()
-                if not any_success and all(e is not None for e in errors):
-                    run = table.column("run")[0].as_py()
-                    raise CampaignError(f"run {run} failed, and so did every run of its chunk: {errors[0]}")
-                any_success = True
-                store.write_chunk(table)
-                bar.advance(len(set(table.column("run").to_pylist())))
+            chunks = _chunks(missing, campaign.chunk, eng.workers)
+            for done in eng.map(campaign, chunks, str(store.path), history_dir):
+                if done.table is not None:  # not written by the worker: every run failed, or remote
+                    errors = done.table.column("error")
+                    all_failed = errors.null_count == 0
+                    if all_failed and not any_success:
+                        first = errors[0].as_py()
+                        raise CampaignError(
+                            f"run {done.runs[0]} failed, and so did every run of its chunk: {first}"
+                        )
+                    store.write_chunk(done.table)
+                    any_success = any_success or not all_failed
+                else:
+                    any_success = True
+                bar.advance(len(set(done.runs)))
     return status(store.path)
 
 

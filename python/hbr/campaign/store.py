@@ -27,7 +27,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["Store", "MANIFEST", "STORE_FORMAT"]
+__all__ = ["Store", "MANIFEST", "STORE_FORMAT", "write_chunk_file"]
 
 MANIFEST = "manifest.json"
 #: Version of the store's layout (bumped when it changes incompatibly).
@@ -41,6 +41,23 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def write_chunk_file(chunk_dir: Path, table: pa.Table) -> Path:
+    """Write one chunk's rows into ``chunk_dir`` atomically (temporary file, fsync, rename), named by its
+    run range: what :meth:`Store.write_chunk` does, callable by a worker process that holds no
+    :class:`Store` (the parent holds the writer lock)."""
+    runs = table.column("run").to_pylist()
+    name = f"runs-{min(runs):07d}-{max(runs):07d}.parquet"
+    final = Path(chunk_dir) / name
+    if final.exists():
+        raise RuntimeError(
+            f"chunk {name} already exists in {final.parent.parent}: a run would be stored twice"
+        )
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    _atomic_write_bytes(final, sink.getvalue().to_pybytes())
+    return final
 
 
 class Store:
@@ -124,15 +141,7 @@ class Store:
 
     def write_chunk(self, table: pa.Table) -> Path:
         """Write one chunk's rows atomically (temporary file, fsync, rename); named by its run range."""
-        runs = table.column("run").to_pylist()
-        name = f"runs-{min(runs):07d}-{max(runs):07d}.parquet"
-        final = self.chunk_dir / name
-        if final.exists():
-            raise RuntimeError(f"chunk {name} already exists in {self.path}: a run would be stored twice")
-        sink = pa.BufferOutputStream()
-        pq.write_table(table, sink, compression="zstd")
-        _atomic_write_bytes(final, sink.getvalue().to_pybytes())
-        return final
+        return write_chunk_file(self.chunk_dir, table)
 
     def done_runs(self) -> set[int]:
         """The runs the store holds (completed or failed)."""

@@ -22,7 +22,8 @@ def simulate_batch(
     or the exception it raises (returned, not raised). Rigid-road runs without loss of contact of one
     vehicle system (the same object), dt, beta and gamma go through the core together
     (``hbr._core.simulate_batch``: lockstep, the runs along the SIMD lanes of each step's product);
-    ``threads`` (>= 1) spreads them over threads, which changes no result. The other runs (flexible
+    ``threads`` (>= 1) spreads them over threads, which changes no result. A system is checked against a
+    ``dt`` (its highest mode) once per call. The other runs (flexible
     roads, loss of contact: each step a contact solve) go through :func:`simulate` one by one.
     ``systems``: one :class:`~hbr.vehicle.VehicleSystem` for every run, one per scenario, or None (each
     scenario's bus).
@@ -36,13 +37,18 @@ def simulate_batch(
         raise ValueError(f"systems has {len(systems)} entries for {len(scenarios)} scenarios")
     out: list[Result | Exception | None] = [None] * len(scenarios)
     groups: dict[tuple, list[tuple[int, VehicleSystem, _Placement, dict]]] = {}
+    # A system's check against dt (its modes) is the same for every run with that dt: done once.
+    queues: dict[tuple, tuple] = {}
     for i, (sc, system) in enumerate(zip(scenarios, systems, strict=True)):
         try:
             system = system if system is not None else sc.bus().system()
             if sc.road_model != "rigid" or sc.contact_loss:
                 out[i] = simulate(sc, system=system)
                 continue
-            syss, offsets = _queue(sc, [(system, 0.0)])
+            key = (id(system), sc.dt)
+            if key not in queues:
+                queues[key] = _queue(sc, [(system, 0.0)])
+            syss, offsets = queues[key]
             place = _place(sc, syss, offsets, None, None)
             (core,), _, _ = _initial_state(sc, syss, place, None)
         except Exception as exc:
