@@ -62,17 +62,18 @@ pub(super) struct Live {
     pub(super) out: VehicleOutput,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Vehicle `vi`'s contacts at step `at`: their road heights `r` (m) and rates `rdot` (m/s), and their
+/// places appended to `places`; a contact off the profile is an error.
 pub(super) fn sample_contacts(
     live: &Live,
     vi: usize,
-    t: f64,
-    step: usize,
+    at: Step,
     profile: &RoughnessProfile,
     r: &mut [f64],
     rdot: &mut [f64],
     places: &mut Vec<ContactPlace>,
 ) -> Result<()> {
+    let (step, t) = (at.index, at.time);
     for j in 0..live.stepper.nc {
         let x = live.x0 + live.speed * t + live.dir * live.cx[j];
         let y = live.y0 + live.dir * live.cy[j];
@@ -266,8 +267,7 @@ pub(super) fn start_at_rest(
         sample_contacts(
             live,
             vi,
-            0.0,
-            0,
+            Step::new(0, 0.0),
             profile,
             &mut r[o..o + nc],
             &mut rdot[o..o + nc],
@@ -384,8 +384,7 @@ pub fn simulate_pass(
             sample_contacts(
                 live,
                 vi,
-                t,
-                step,
+                Step::new(step, t),
                 profile,
                 &mut r[o..o + nc],
                 &mut rdot[o..o + nc],
@@ -507,110 +506,4 @@ fn record(live: &mut Live, step: usize, f: &[f64], r: &[f64], d: &[f64], places:
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::dynamics::road::RigidRoad;
-    use crate::test_util::{quarter_car, sine_profile};
-
-    #[test]
-    fn smooth_road_gives_zero_response() {
-        let run = VehicleRun {
-            model: quarter_car(100.0),
-            x0: 0.0,
-            y0: 0.0,
-            speed: 10.0,
-            q0: vec![0.0; 2],
-            v0: vec![0.0; 2],
-        };
-        let prof = RoughnessProfile::flat(1, 0.0, 200.0);
-        let nm = Newmark::average_acceleration(1e-3).unwrap();
-        let out = simulate_pass(
-            &[run],
-            &mut RigidRoad,
-            &prof,
-            &nm,
-            &PassOptions {
-                n_steps: 1000,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        assert!(out.vehicles[0].q().iter().all(|&v| v == 0.0));
-        let p = &out.vehicles[0].contact_force();
-        assert!(p.iter().all(|&v| (v - 440.0 * 9.81).abs() < 1e-9));
-    }
-
-    /// A pass whose histories could not fit (a tiny dt over a long time) is refused before anything is
-    /// allocated, with a memory error that names the sizes — not an abort.
-    #[test]
-    fn oversized_histories_are_refused_before_allocation() {
-        let run = VehicleRun {
-            model: quarter_car(100.0),
-            x0: 0.0,
-            y0: 0.0,
-            speed: 1e-9,
-            q0: vec![0.0; 2],
-            v0: vec![0.0; 2],
-        };
-        let prof = RoughnessProfile::flat(1, 0.0, 200.0);
-        let nm = Newmark::average_acceleration(1e-3).unwrap();
-        for n_steps in [1usize << 40, usize::MAX] {
-            let opts = PassOptions {
-                n_steps,
-                ..Default::default()
-            };
-            let err = simulate_pass(
-                std::slice::from_ref(&run),
-                &mut RigidRoad,
-                &prof,
-                &nm,
-                &opts,
-            )
-            .unwrap_err();
-            let HbrError::Memory(msg) = &err else {
-                panic!("expected a memory error, got {err}")
-            };
-            assert!(
-                msg.contains("time histories of this pass") && msg.contains("use a larger dt"),
-                "{msg}"
-            );
-        }
-    }
-
-    #[test]
-    fn leaving_the_profile_is_an_error_with_step_and_time() {
-        let run = VehicleRun {
-            model: quarter_car(100.0),
-            x0: 0.0,
-            y0: 0.0,
-            speed: 10.0,
-            q0: vec![0.0; 2],
-            v0: vec![0.0; 2],
-        };
-        let prof = sine_profile(0.01, 5.0, 5.0, 0.05);
-        let nm = Newmark::average_acceleration(1e-3).unwrap();
-        let err = simulate_pass(
-            &[run],
-            &mut RigidRoad,
-            &prof,
-            &nm,
-            &PassOptions {
-                n_steps: 1000,
-                ..Default::default()
-            },
-        )
-        .unwrap_err();
-        match err {
-            HbrError::Simulation {
-                step,
-                time,
-                message,
-            } => {
-                assert_eq!(step, 501);
-                assert!((time - 0.501).abs() < 1e-12);
-                assert!(message.contains("outside the roughness profile"));
-            }
-            e => panic!("unexpected error {e:?}"),
-        }
-    }
-}
+mod tests;

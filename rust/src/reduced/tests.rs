@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::road::Footprint;
-use crate::dynamics::vehicle::{Contact, VehicleModel, VehicleRun};
+use crate::dynamics::vehicle::VehicleRun;
 use crate::dynamics::{simulate_pass, Coupling, PassOptions, PassOutput};
 use crate::dynamics::{LinearRoad, Newmark, Road};
 use crate::fe::{rayleigh_coefficients, ElementKind, FeModel, Material, ModelSpec};
@@ -12,6 +12,7 @@ use crate::reduced::{
     build_basis, BasisOptions, ReducedBasis, ReducedDamping, ReducedRoad, WheelPath,
 };
 use crate::sparse::{Ordering, SparseCholesky};
+use crate::test_util::{run_from_rest, QuarterCar};
 
 fn lines(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect()
@@ -60,30 +61,15 @@ const FOOTPRINT: Footprint = Footprint {
 
 /// A quarter car (3.35 t on one tyre) on lateral position `y`.
 fn quarter_car(y: f64, x0: f64, speed: f64) -> VehicleRun {
-    let (ms, mu, ks, cs) = (3000.0, 350.0, 3.0e5, 1.0e4);
-    VehicleRun {
-        model: VehicleModel {
-            n: 2,
-            m: vec![ms, 0.0, 0.0, mu],
-            c: vec![cs, -cs, -cs, cs],
-            k: vec![ks, -ks, -ks, ks],
-            contacts: vec![Contact {
-                dof: 1,
-                k: 1.2e6,
-                c: 500.0,
-                x: 0.0,
-                y: 0.0,
-                track: 0,
-                static_force: (ms + mu) * 9.81,
-                footprint: FOOTPRINT,
-            }],
-        },
-        x0,
-        y0: y,
-        speed,
-        q0: vec![0.0; 2],
-        v0: vec![0.0; 2],
-    }
+    let car = QuarterCar {
+        ms: 3000.0,
+        mu: 350.0,
+        ks: 3.0e5,
+        cs: 1.0e4,
+        kt: 1.2e6,
+        ct: 500.0,
+    };
+    run_from_rest(car.model(car.weight(), FOOTPRINT), x0, y, speed)
 }
 
 fn profile() -> RoughnessProfile {
@@ -325,10 +311,12 @@ fn dense_damping_and_off_path_contacts() {
 fn build_refuses_bad_input() {
     let fe = model(false);
     let ordering = Ordering::Amd;
-    let paths = [WheelPath {
-        y: 1.5,
+    // Three paths: 75 vectors per block, so the blocks' Gram matrices take the eigen-solver's
+    // divide-and-conquer branch (n >= 64), where the scale mattered.
+    let paths = [0.75, 1.5, 2.25].map(|y| WheelPath {
+        y,
         footprint: FOOTPRINT,
-    }];
+    });
     let (m, c, k, s) = (
         fe.mass().unwrap(),
         fe.damping().unwrap(),
@@ -367,4 +355,119 @@ fn build_refuses_bad_input() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("outside the road's width"), "{e}");
+}
+
+/// The dense symmetric eigen-decomposition the build uses (block orthonormalisation, the diagonal
+/// form, the probe) is accurate relative to the matrix, whatever its scale: a Krylov block's M-Gram
+/// matrix is ~1e-11 on the `default` mesh. Oracle: a matrix QΛQᵀ with known Λ (two clusters, 1e-9 and
+/// 1e-3 relative, as near-dependent and independent load responses give) at scales 1e-14..1e6.
+#[test]
+fn eigen_is_accurate_at_any_scale() {
+    use faer::Mat;
+    let n = 204;
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    };
+    let q = Mat::from_fn(n, n, |_, _| rnd()).qr().compute_Q();
+    let truth: Vec<f64> = (0..n)
+        .map(|i| match i < n / 2 {
+            true => 1e-9 * (1 + i) as f64,
+            false => 1e-3 * (1 + i - n / 2) as f64,
+        })
+        .collect();
+    let top = truth[n - 1];
+    for scale in [1e6, 1.0, 1e-6, 1e-11, 1e-14] {
+        let a = Mat::from_fn(n, n, |i, j| {
+            scale
+                * (0..n)
+                    .map(|k| q[(i, k)] * truth[k] * q[(j, k)])
+                    .sum::<f64>()
+        });
+        let (d, u) = crate::reduced::basis::eigen(a.as_ref(), "test").unwrap();
+        // Eigenvalues (ascending) and the diagonalisation UᵀAU, relative to the largest eigenvalue.
+        let value_error = d
+            .iter()
+            .zip(&truth)
+            .map(|(x, t)| (x - scale * t).abs())
+            .fold(0.0f64, f64::max)
+            / (scale * top);
+        let r = u.transpose() * &a * &u;
+        let off_diagonal = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .filter(|&(i, j)| i != j)
+            .map(|(i, j)| r[(i, j)].abs())
+            .fold(0.0f64, f64::max)
+            / (scale * top);
+        assert!(
+            value_error < 1e-13 && off_diagonal < 1e-13,
+            "scale {scale:e}: eigenvalue error {value_error:.2e}, off-diagonal {off_diagonal:.2e}"
+        );
+    }
+}
+
+/// Multiplying K by s leaves the Krylov space (K⁻¹E, K⁻¹M·V, ...) unchanged and multiplies every Ritz
+/// value by s exactly: the basis must stay M-orthonormal and give s·ω² when its Gram matrices are 1e-12
+/// times smaller (a stiff road; the `default` mesh's blocks are that small). Before the eigen-solver
+/// was given scaled matrices, the stiff build lost M-orthogonality (spurious ω² near zero).
+#[test]
+fn ritz_values_scale_with_the_stiffness() {
+    let fe = model(false);
+    let ordering = Ordering::nested_dissection(fe.node_xyz(), &fe.free_dof_node()).unwrap();
+    let (m, c, k) = (
+        fe.mass().unwrap(),
+        fe.damping().unwrap(),
+        fe.stiffness().unwrap(),
+    );
+    let s = 1e6;
+    let k_stiff = crate::sparse::linear_combination(&[(&k, s)], "s K").unwrap();
+    // Three paths: 75 vectors per block, so the blocks' Gram matrices take the eigen-solver's
+    // divide-and-conquer branch (n >= 64), where the scale mattered.
+    let paths = [0.75, 1.5, 2.25].map(|y| WheelPath {
+        y,
+        footprint: FOOTPRINT,
+    });
+    // A fixed number of blocks (the estimate, a dynamic quantity, differs between the two roads).
+    let opts = BasisOptions {
+        tol: 1e-6,
+        max_blocks: 4,
+        ..Default::default()
+    };
+    let build = |k| {
+        build_basis(
+            &m,
+            &c,
+            k,
+            &fe.surface(),
+            &paths,
+            &ordering,
+            &opts,
+            None,
+            None,
+        )
+        .unwrap()
+    };
+    let (soft, stiff) = (build(&k), build(&k_stiff));
+    for b in [&soft, &stiff] {
+        assert!(
+            b.report.orthogonality_error < 1e-11,
+            "|VtMV - I| = {:.2e}",
+            b.report.orthogonality_error
+        );
+        assert!(b.report.static_error < 1e-9, "{}", b.report.static_error);
+    }
+    assert_eq!(soft.n_basis(), stiff.n_basis());
+    let worst = soft
+        .omega2
+        .iter()
+        .zip(&stiff.omega2)
+        .map(|(a, b)| (b / (s * a) - 1.0).abs())
+        .fold(0.0f64, f64::max);
+    assert!(
+        worst < 1e-8,
+        "Ritz values: stiff / (s soft) - 1 up to {worst:.2e}"
+    );
 }
