@@ -149,14 +149,6 @@ def campaign_efficiency_dask_2(quick: bool) -> dict:
 
 
 def campaign_reduced_runs_per_s(quick: bool) -> dict:
-    from hbr.scenario import AVAILABLE_ROAD_MODELS
-
-    if "reduced" not in AVAILABLE_ROAD_MODELS:
-        return {
-            "value": None,
-            "missing": ["road_model='reduced' (issue 10)"],
-            "meaning": "needs the reduced road model, not in this build",
-        }
     runs = 20 if quick else 100
     camp = Campaign(hbr.Scenario(road_model="reduced", mesh="default"), runs=runs, seed=12)
     _timed(Campaign(camp.base, runs=2, seed=12), workers=2)  # builds (and caches) the reduced road
