@@ -42,6 +42,20 @@ pub struct BatchRun<'a> {
     pub n_steps: usize,
 }
 
+impl BatchRun<'_> {
+    /// This run as the single pass's vehicle: the batch's answer for it is that pass's, bit for bit.
+    pub fn vehicle(&self, model: &VehicleModel) -> VehicleRun {
+        VehicleRun {
+            model: model.clone(),
+            x0: self.x0,
+            y0: self.y0,
+            speed: self.speed,
+            q0: self.q0.clone(),
+            v0: self.v0.clone(),
+        }
+    }
+}
+
 /// Options of a batch.
 #[derive(Debug, Clone, Default)]
 pub struct BatchOptions {
@@ -139,23 +153,21 @@ pub fn simulate_batch(
         cancel: opts.cancel.clone(),
         ..Default::default()
     };
-    let vehicle = |r: &BatchRun| VehicleRun {
-        model: model.clone(),
-        x0: r.x0,
-        y0: r.y0,
-        speed: r.speed,
-        q0: r.q0.clone(),
-        v0: r.v0.clone(),
-    };
     let out: Vec<Result<BatchOutput>> = if opts.contact_loss {
         // Loss of contact makes a step a contact solve: each run through the general loop.
         parallel_map(opts.threads, runs, |r| {
-            simulate_pass(&[vehicle(r)], &mut RigidRoad, r.profile, nm, &pass_opts(r))
-                .map(|mut p| BatchOutput::All(p.vehicles.remove(0)))
+            simulate_pass(
+                &[r.vehicle(model)],
+                &mut RigidRoad,
+                r.profile,
+                nm,
+                &pass_opts(r),
+            )
+            .map(|mut p| BatchOutput::All(p.vehicles.remove(0)))
         })
     } else {
         let mut lanes: Vec<Result<Lane>> = parallel_map(opts.threads, runs, |r| {
-            Lane::start(&vehicle(r), r.profile, nm, &pass_opts(r), opts.record)
+            Lane::start(&r.vehicle(model), r.profile, nm, &pass_opts(r), opts.record)
         });
         let mut started: Vec<&mut Lane> =
             lanes.iter_mut().filter_map(|l| l.as_mut().ok()).collect();
@@ -223,21 +235,13 @@ mod tests {
         contact_loss: bool,
         divergence_limit: f64,
     ) -> Result<VehicleOutput> {
-        let run = VehicleRun {
-            model: model.clone(),
-            x0: r.x0,
-            y0: r.y0,
-            speed: r.speed,
-            q0: r.q0.clone(),
-            v0: r.v0.clone(),
-        };
         let opts = PassOptions {
             n_steps: r.n_steps,
             contact_loss,
             divergence_limit,
             ..Default::default()
         };
-        simulate_pass(&[run], &mut RigidRoad, r.profile, nm, &opts)
+        simulate_pass(&[r.vehicle(model)], &mut RigidRoad, r.profile, nm, &opts)
             .map(|mut p| p.vehicles.remove(0))
     }
 

@@ -126,7 +126,14 @@ pub(super) fn rigid_run(
             a: &mut out.a[cn],
             force: &mut out.contact_force[cc],
         };
-        if let Some(k) = steps(&live.stepper, &a, limit, &mut x, rows) {
+        let k = steps(Steps {
+            st: &live.stepper,
+            a: &a,
+            limit,
+            x: &mut x,
+            rows,
+        });
+        if let Some(k) = k {
             let step = first + k;
             let (q, v) = x.split_at(n);
             return Ok(Some(diverged(
@@ -191,68 +198,61 @@ struct StepRows<'a> {
     force: &'a mut [f64],
 }
 
-/// Take the steps of `rows` from the state x = [q; q̇; q̈; ·] (updated in place): each step one product
-/// q₁ = [P | S]·[q; q̇; q̈; f], Newmark's update of every DOF, the divergence check (|q| ≤ limit, q and q̇
-/// finite) and the records. Returns the index of the row that diverged (its state left in x).
-fn steps(
-    st: &VehicleStepper,
-    a: &[f64; 8],
+/// What [`steps`] works on: the vehicle's stepper, Newmark's constants, the divergence limit (m or rad),
+/// the state x = [q; q̇; q̈; ·] (updated in place) and the history rows of the steps to take.
+struct Steps<'a> {
+    st: &'a VehicleStepper,
+    a: &'a [f64; 8],
     limit: f64,
-    x: &mut [f64],
-    rows: StepRows,
-) -> Option<usize> {
+    x: &'a mut [f64],
+    rows: StepRows<'a>,
+}
+
+/// Take the steps of `k.rows` from the state `k.x`: each step one product q₁ = [P | S]·[q; q̇; q̈; f],
+/// Newmark's update of every DOF, the divergence check (|q| ≤ limit, q and q̇ finite) and the records.
+/// Returns the index of the row that diverged (its state left in x).
+fn steps(k: Steps) -> Option<usize> {
     macro_rules! fixed {
         ($($ld:literal)*) => {
-            match st.step_matrix().0 {
-                $($ld => return steps_fixed::<$ld>(st, a, limit, x, rows),)*
+            match k.st.step_matrix().0 {
+                $($ld => return steps_fixed::<$ld>(k),)*
                 _ => {}
             }
         };
     }
     fixed!(4 8 12 16 20 24 28 32 36 40 44 48 52 56 60 64);
-    steps_body::<0>(st, a, limit, x, rows)
+    steps_body::<0>(k)
 }
 
 #[inline]
-fn steps_fixed<const LD: usize>(
-    st: &VehicleStepper,
-    a: &[f64; 8],
-    limit: f64,
-    x: &mut [f64],
-    rows: StepRows,
-) -> Option<usize> {
+fn steps_fixed<const LD: usize>(k: Steps) -> Option<usize> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { steps_avx2::<LD>(st, a, limit, x, rows) };
+        return unsafe { steps_avx2::<LD>(k) };
     }
-    steps_body::<LD>(st, a, limit, x, rows)
+    steps_body::<LD>(k)
 }
 
 /// The steps compiled for AVX2 (4 doubles a lane). No FMA contraction: separate multiply and add, the
 /// roundings of the baseline.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn steps_avx2<const LD: usize>(
-    st: &VehicleStepper,
-    a: &[f64; 8],
-    limit: f64,
-    x: &mut [f64],
-    rows: StepRows,
-) -> Option<usize> {
-    steps_body::<LD>(st, a, limit, x, rows)
+unsafe fn steps_avx2<const LD: usize>(k: Steps) -> Option<usize> {
+    steps_body::<LD>(k)
 }
 
 /// [`steps`] for a step matrix of leading dimension LD (0: any, through
 /// [`VehicleStepper::step_displacement`]).
 #[inline(always)]
-fn steps_body<const LD: usize>(
-    st: &VehicleStepper,
-    a: &[f64; 8],
-    limit: f64,
-    x: &mut [f64],
-    rows: StepRows,
-) -> Option<usize> {
+fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
+    let Steps {
+        st,
+        a,
+        limit,
+        x,
+        rows,
+    } = k;
     let (n, nc) = (st.n, st.nc);
     let (ld, ps) = st.step_matrix();
     let mut q1 = vec![0.0; ld];
@@ -417,10 +417,17 @@ mod tests {
                     force: &mut force,
                 };
                 let consts = nm.constants();
+                let k = Steps {
+                    st: &st,
+                    a: &consts,
+                    limit,
+                    x: &mut x,
+                    rows,
+                };
                 let bad = if generic {
-                    steps_body::<0>(&st, &consts, limit, &mut x, rows)
+                    steps_body::<0>(k)
                 } else {
-                    steps(&st, &consts, limit, &mut x, rows)
+                    steps(k)
                 };
                 let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
                 (bad, bits(&q), bits(&v), bits(&a), bits(&force), bits(&x))

@@ -11,7 +11,8 @@ use faer::Mat;
 use crate::dynamics::road::Footprint;
 use crate::error::{HbrError, Result};
 use crate::fe::surface::{footprint_weights, Surface, Weights};
-use crate::reduced::basis::{eigen, WheelPath};
+use crate::reduced::basis::WheelPath;
+use crate::reduced::dense::eigen;
 
 /// Break points of the footprint's weights along x and three points between each pair.
 fn sample_positions(xs: &[f64], fp: &Footprint) -> Vec<f64> {

@@ -4,6 +4,8 @@
 //!
 //! * [`basis`] — the basis and its build: Krylov blocks with hbr's sparse factor, the a-posteriori
 //!   estimate that chooses the basis size, the diagonal form.
+//! * `dense` — the build's dense linear algebra: block products, the scaled symmetric eigen-solver,
+//!   a Krylov block's M-orthonormalisation and its check.
 //! * `load_space` — the loads a tyre on each wheel path can apply (the build's first block).
 //! * `probe` — the moving unit load the a-posteriori estimate runs on each reduced model.
 //! * [`road`] — [`road::ReducedRoad`], the core's [`crate::dynamics::Road`] on that basis.
@@ -12,6 +14,7 @@
 //! * `kernels` — the dot products and updates of its step, in SIMD-friendly form.
 
 pub mod basis;
+mod dense;
 mod kernels;
 mod load_space;
 mod probe;

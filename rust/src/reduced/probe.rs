@@ -8,7 +8,8 @@ use faer::{Mat, MatRef};
 
 use crate::error::{HbrError, Result};
 use crate::fe::surface::{footprint_weights, Surface};
-use crate::reduced::basis::{eigen, WheelPath};
+use crate::reduced::basis::WheelPath;
+use crate::reduced::dense::eigen;
 
 /// A reduced model (Kr, Cr) in M-orthonormal coordinates in its modal form: ω² (ascending), the
 /// eigenvectors Φ of Kr, and the modal diagonal of Cr (non-proportional damping enters by it).

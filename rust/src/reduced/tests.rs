@@ -387,7 +387,7 @@ fn eigen_is_accurate_at_any_scale() {
                     .map(|k| q[(i, k)] * truth[k] * q[(j, k)])
                     .sum::<f64>()
         });
-        let (d, u) = crate::reduced::basis::eigen(a.as_ref(), "test").unwrap();
+        let (d, u) = crate::reduced::dense::eigen(a.as_ref(), "test").unwrap();
         // Eigenvalues (ascending) and the diagonalisation UᵀAU, relative to the largest eigenvalue.
         let value_error = d
             .iter()

@@ -370,31 +370,18 @@ impl Lane<'_> {
             track: &live.track,
         };
         let rows = first * nc..(end + 1) * nc;
-        match self.record {
+        // Where f goes, and the positions and roughness when they are recorded.
+        let (fs, xr) = match self.record {
             Record::All => {
                 let out = live.out.histories_mut();
-                road_input(
-                    &path,
-                    st,
-                    self.profile,
-                    dt,
-                    first,
+                (
                     &mut out.contact_force[rows.clone()],
                     Some((&mut out.contact_x[rows.clone()], &mut out.roughness[rows])),
-                );
+                )
             }
-            Record::Accelerations => {
-                road_input(
-                    &path,
-                    st,
-                    self.profile,
-                    dt,
-                    first,
-                    &mut f_sub[..rows.len()],
-                    None,
-                );
-            }
-        }
+            Record::Accelerations => (&mut f_sub[..rows.len()], None),
+        };
+        road_input(&path, st, self.profile, dt, first, fs, xr);
     }
 }
 
