@@ -5,9 +5,10 @@ numbers).
     python benches/table.py --check    # exit 1 when README.md's table differs from the JSON's
 
 Each entry's row comes from the newest results file that holds it (files sort by name:
-``<what>_<YYYY-MM-DD>_<conditions>.json``): its value (the median) with the min-max of the repeats, its
-target (from the entry's meaning), the conditions of that run (the file's name: ``quiet`` or
-``contended``), the machine and how long the entry took. A failed or missing-peer entry says so.
+``<what>_<YYYY-MM-DD>_<conditions>.json``; a full-mode run goes before any ``--quick`` one): its value
+(the median) with the min-max of the repeats, its target (from the entry's meaning), the conditions of
+that run (the file's name: ``quiet`` or ``contended``), the machine and how long the entry took. A
+failed or missing-peer entry says so.
 """
 
 from __future__ import annotations
@@ -75,12 +76,19 @@ def _machine(m: dict) -> str:
 
 
 def collect(results: Path = RESULTS) -> dict[str, tuple[str, dict, dict]]:
-    """{entry: (file name, its result, the file's machine)} from the newest file holding each entry."""
+    """{entry: (file name, its result, the file's machine)} from the newest file holding each entry; a
+    full-mode run (the size the entry's target is set for) is preferred to any --quick one."""
     rows: dict[str, tuple[str, dict, dict]] = {}
+    full: set[str] = set()  # entries some full-mode file holds: a --quick run never stands in for them
     for path in sorted(results.glob("*.json")):
         data = json.loads(path.read_text())
+        quick = bool(data.get("quick"))
         for name, res in data.get("results", {}).items():
+            if quick and name in full:
+                continue
             rows[name] = (path.name, res, data.get("machine", {}))
+            if not quick:
+                full.add(name)
     return rows
 
 

@@ -52,5 +52,12 @@ def test_each_entry_comes_from_the_newest_file_holding_it(tmp_path):
     assert "| `y` |  | peer not installed: peerlib |" in text
     assert "| `z` | < 1 s | 0.5 s (0.4–0.7) |" in text
     assert "test cpu, 2 cores, read bandwidth 9.5 GB/s, load average 3.0 at the start" in text
+    # A --quick run, however new, does not stand in for an entry a full-mode run measured.
+    (tmp_path / "a_2026-03-01_quiet_quick.json").write_text(
+        json.dumps({"machine": machine, "quick": True, "results": {"x": {"value": 9.0}, "w": {"value": 7.0}}})
+    )
+    text = table.table(tmp_path)
+    assert "`a_2026-02-01_contended.json` |" in text.split("| `x` |")[1].splitlines()[0]
+    assert "| `w` |  | 7 | `a_2026-03-01_quiet_quick.json` |" in text
     with pytest.raises(ValueError, match="lacks the markers"):
         table.render("no markers here", text)
