@@ -154,10 +154,12 @@ class ReducedRoad:
     """A reduced road (:mod:`hbr.road_cache` arrays) placed like :class:`FeRoad`: x in [0, length] m,
     vehicles centred on ``y_centre`` (m). ``arrays``: "omega2" (rad²/s²), "damping" (1/s), "psi" (surface
     rows × basis: m per unit coordinate), the surface by basis row, "surface_xy" (m) of each row, the
-    wheel paths; ``report``: what the build measured."""
+    wheel paths; ``report``: what the build measured; ``description``: what the basis is of (mesh,
+    element, friction, lane, tolerance, sizes), as the cache lists it and ``Result.info`` reports it."""
 
     arrays: dict[str, np.ndarray]
     report: dict
+    description: dict
     length: float
     y_centre: float
     record_names: list[str]
@@ -312,6 +314,19 @@ def build_reduced_arrays(
     return arrays, report
 
 
+def _description(scenario, mesh, report: dict) -> dict[str, object]:
+    """What a basis is of: the cache's listing of it and the head of ``Result.info["reduced_road"]``."""
+    return {
+        "mesh": mesh if isinstance(mesh, str) else "custom",
+        "element": scenario.element,
+        "friction": scenario.friction,
+        "lane": scenario.lane,
+        "reduced_tol": scenario.reduced_tol,
+        "n_basis": int(report["n_basis"]),
+        "n_dof": int(report["n_dof"]),
+    }
+
+
 def reduced_road(scenario, system, pavement=None, mesh=None, progress: bool = False) -> ReducedRoad:
     """The scenario's reduced road: from the cache when a basis for this pavement, mesh, element,
     bonding, wheel paths (the contacts of ``system``, a VehicleSystem or a list of them, on the lane)
@@ -337,15 +352,7 @@ def reduced_road(scenario, system, pavement=None, mesh=None, progress: bool = Fa
             arrays, report = build_reduced_arrays(
                 pav, spec, scenario.element, paths, scenario.reduced_tol, progress
             )
-            desc = {
-                "mesh": scenario.mesh if isinstance(m, str) else "custom",
-                "element": scenario.element,
-                "friction": scenario.friction,
-                "lane": scenario.lane,
-                "reduced_tol": scenario.reduced_tol,
-                "n_basis": int(report["n_basis"]),
-                "n_dof": int(report["n_dof"]),
-            }
+            desc = _description(scenario, m, report)
             road_cache.save(key, arrays, {"report": report, "description": desc, "content": content})
             source = "built"
     report = {**report, "source": source, "load_s": time.perf_counter() - t0, "key": key}
@@ -372,6 +379,7 @@ def reduced_road(scenario, system, pavement=None, mesh=None, progress: bool = Fa
     return ReducedRoad(
         arrays=arrays,
         report=report,
+        description=_description(scenario, m, report),
         length=float(pav.length),
         y_centre=y_centre,
         record_names=names,

@@ -34,13 +34,7 @@ def _road_info(sc: Scenario, road, core_info, d0) -> tuple[str, dict[str, object
     if road.core_kind == "reduced":
         rep = road.report
         return "reduced_road", {
-            "mesh": sc.mesh,
-            "element": sc.element,
-            "friction": sc.friction,
-            "lane": sc.lane,
-            "reduced_tol": sc.reduced_tol,
-            "n_basis": road.n_basis,
-            "n_dof": int(rep["n_dof"]),
+            **road.description,
             "estimate": float(rep["estimate"]),
             "estimates": [float(v) for v in rep["estimates"]],
             "block_sizes": [int(v) for v in rep["block_sizes"]],
