@@ -73,16 +73,28 @@ def speedup(hbr_times: list[float], peer_times: list[float]) -> dict[str, object
     }
 
 
-def timings(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> dict[str, float]:
-    """Median, min and max wall time (s) of ``fn()`` over ``repeats`` runs after ``warmup`` runs."""
+def repeat_times(
+    fn: Callable[[], object],
+    repeats: int = 5,
+    warmup: int = 1,
+    clock: Callable[[], float] = time.perf_counter,
+) -> list[float]:
+    """Times (s) of ``fn()`` on ``clock`` over ``repeats`` runs after ``warmup`` runs: wall time by default,
+    the process's CPU time with ``time.process_time`` (which waiting for a busy machine's cores does not
+    inflate)."""
     for _ in range(warmup):
         fn()
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
-    return stats(times)
+        times.append(clock() - t0)
+    return times
+
+
+def timings(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> dict[str, float]:
+    """Median, min and max wall time (s) of ``fn()`` over ``repeats`` runs after ``warmup`` runs."""
+    return stats(repeat_times(fn, repeats, warmup))
 
 
 def ratio_of(peer: dict[str, float], hbr: dict[str, float]) -> dict[str, float]:

@@ -18,7 +18,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from _common import missing, stats
+from _common import missing, repeat_times, stats
 
 _CACHE: dict[str, dict] = {}
 
@@ -149,18 +149,6 @@ def factor_fill_vs_cholmod(quick: bool) -> dict:
     return res
 
 
-def _wall_times(fn, repeats: int, warmup: int = 1) -> list[float]:
-    """Wall times (s) of ``fn()`` over ``repeats`` runs after ``warmup`` runs."""
-    for _ in range(warmup):
-        fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return ts
-
-
 def factor_time_vs_cholmod(quick: bool) -> dict:
     from hbr import linalg
 
@@ -172,7 +160,7 @@ def factor_time_vs_cholmod(quick: bool) -> dict:
     repeats = 3 if quick else 5
     # CHOLMOD as its users call it: Python wall time of the numeric factorisation (analysis once).
     factor = cholmod.analyze(A, mode="supernodal", ordering_method="metis")
-    t_chol = _wall_times(lambda: factor.cholesky_inplace(A), repeats)
+    t_chol = repeat_times(lambda: factor.cholesky_inplace(A), repeats)
     nnz_l_cholmod_stored = int(factor.L().nnz)
     factor = None  # free CHOLMOD's factor before the next
     sym = linalg.analyse(
@@ -182,7 +170,7 @@ def factor_time_vs_cholmod(quick: bool) -> dict:
     perm = np.asarray(sym.perm, dtype=np.int64)
     A_perm = sp.csc_matrix(A[perm][:, perm])
     factor = cholmod.analyze(A_perm, mode="supernodal", ordering_method="natural")
-    t_chol_same = _wall_times(lambda: factor.cholesky_inplace(A_perm), repeats)
+    t_chol_same = repeat_times(lambda: factor.cholesky_inplace(A_perm), repeats)
     nnz_l_cholmod_same = int(factor.L().nnz)
     factor = A_perm = None
     # hbr through its public API: linalg.cholesky on an analysed pattern, all it costs the user (the
@@ -192,7 +180,7 @@ def factor_time_vs_cholmod(quick: bool) -> dict:
     def hbr_all_in():
         last["f"] = linalg.cholesky(A, symbolic=sym)
 
-    t_hbr = _wall_times(hbr_all_in, repeats)
+    t_hbr = repeat_times(hbr_all_in, repeats)
     f = last.pop("f")
     numeric = f.timings["factor_s"]
     sym_seq = linalg.analyse(A, ordering=sym.perm, parallel=False)
@@ -276,7 +264,7 @@ def _bandwidth_gbps(threads: int, size_bytes: int = 512 * 2**20, repeats: int = 
     a = np.ones(size_bytes // 8)
     parts = np.array_split(a, threads)
     with ThreadPoolExecutor(threads) as pool:
-        times = _wall_times(lambda: list(pool.map(np.sum, parts)), repeats)
+        times = repeat_times(lambda: list(pool.map(np.sum, parts)), repeats)
     return [size_bytes / t / 1e9 for t in times]
 
 
@@ -294,7 +282,7 @@ def solve_vs_bandwidth_floor(quick: bool) -> dict:
         # measured side by side with it; medians of both.
         n_threads = threads if parallel else 1
         bw = _bandwidth_gbps(n_threads)
-        t = _wall_times(lambda f=f: f.solve(b), repeats=9 if quick else 7)
+        t = repeat_times(lambda f=f: f.solve(b), repeats=9 if quick else 7)
         bw += _bandwidth_gbps(n_threads)
         nnz_l, len_val = f.nnz_l, f.symbolic.len_val
         del f

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from _common import repeat_times, stats
 from hbr import _core
 from hbr.road_models import fe_road, reduced_road
 from hbr.scenario import Scenario
@@ -38,14 +39,9 @@ def _pass_s(vehicle, n_steps: int, **road) -> float:
 
 
 def _timed(fn, repeats: int, clock=time.perf_counter) -> tuple[float, float, float]:
-    """Median, min and max of `repeats` runs of fn() on `clock` (wall time by default; the process's
-    CPU time, which waiting for a busy machine's cores does not inflate, with time.process_time)."""
-    times = []
-    for _ in range(repeats):
-        t0 = clock()
-        fn()
-        times.append(clock() - t0)
-    return statistics.median(times), min(times), max(times)
+    """Median, min and max of `repeats` runs of fn() on `clock` (:func:`_common.repeat_times`)."""
+    s = stats(repeat_times(fn, repeats, warmup=0, clock=clock))
+    return s["median"], s["min"], s["max"]
 
 
 def _step_cpu_s(run, repeats: int = 5) -> tuple[float, float, float]:
