@@ -348,6 +348,7 @@ def reduced_road(scenario, system, pavement=None, mesh=None, progress: bool = Fa
         if hit is not None:
             arrays, meta = hit
             report, source = dict(meta["report"]), "cache"
+            desc = _description(scenario, m, report)
         else:
             arrays, report = build_reduced_arrays(
                 pav, spec, scenario.element, paths, scenario.reduced_tol, progress
@@ -379,7 +380,7 @@ def reduced_road(scenario, system, pavement=None, mesh=None, progress: bool = Fa
     return ReducedRoad(
         arrays=arrays,
         report=report,
-        description=_description(scenario, m, report),
+        description=desc,
         length=float(pav.length),
         y_centre=y_centre,
         record_names=names,
