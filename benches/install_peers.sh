@@ -13,7 +13,7 @@ $SUDO apt-get update
 # without it CHOLMOD runs on the reference (netlib) BLAS, many times slower, an unfair peer.
 $SUDO apt-get install -y --no-install-recommends libsuitesparse-dev libopenblas0-pthread
 # The sdist's build needs Cython < 3 and numpy at build time; build without isolation against them.
-"$PY" -m pip install "cython<3" setuptools wheel
+"$PY" -m pip install "cython<3" setuptools wheel numpy
 "$PY" -m pip install --no-build-isolation "scikit-sparse==0.4.16"
 "$PY" -c "import sksparse.cholmod as c; print('scikit-sparse OK, CHOLMOD', c.__name__)"
 # OpenSeesPy (a wheel with its own solvers): the FE-road pass peer (fe_pass_vs_opensees).
