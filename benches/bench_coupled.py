@@ -3,15 +3,40 @@ the same factor, and the projected time of a 10 s pass on the paper's mesh."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 
 from hbr import _core
 from hbr.road_models import fe_road
 from hbr.scenario import Scenario
 
-#: nnz(L) of the paper mesh (200 x 45 x 18 hex8) with CHOLMOD + METIS (shared/DESIGN.md); hbr's nested
-#: dissection is within a few per cent of it (docs/linalg.md).
-PAPER_NNZ_L = 535.1e6
+_PAPER_NNZ_CHILD = r"""
+import json, time
+from hbr import linalg
+from hbr.road_models import fe_road
+from hbr.scenario import Scenario
+t0 = time.perf_counter()
+m = fe_road(Scenario(road_model="full", mesh="paper")).model
+K = m.stiffness()
+sym = linalg.analyse(K, ordering="nd", node_xyz=m.nodes, dof_node=m.dof_node, memory_limit=1 << 50)
+print(json.dumps({"n_dof": int(m.n_free), "nnz_l": int(sym.nnz_l), "factor_gb": sym.memory_bytes / 1e9,
+                  "analyse_s": time.perf_counter() - t0}))
+"""
+
+
+def paper_mesh_symbolic() -> dict:
+    """nnz(L) of the scenario's own matrix on the paper mesh (200 x 45 x 18 hex8, friction 0.5: split
+    interfaces) from hbr's symbolic analysis with the pass's ordering (K̂ = K + a0 M + a1 C has K's
+    pattern), in a child process: the model's 3 GB do not stay in the benchmark's process."""
+    args = [sys.executable, "-c", _PAPER_NNZ_CHILD]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=3600)
+    if proc.returncode != 0:
+        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
+        raise RuntimeError(f"paper-mesh symbolic analysis failed: {tail}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def coupled_step_vs_solve(quick: bool) -> dict:
@@ -46,8 +71,7 @@ def coupled_step_vs_solve(quick: bool) -> dict:
     info = b
     solves_per_step = (b["n_solves"] - a["n_solves"]) / (n2 - n1)
     ratio = t_step / t_solve
-    projected = ratio * t_solve * PAPER_NNZ_L / info["nnz_l"] * 10_000
-    return {
+    out = {
         "value": ratio,
         "unit": "x",
         "meaning": "one coupled monolithic step (bus, FE road) / one solve, same factor (target <= 1.3)",
@@ -59,9 +83,66 @@ def coupled_step_vs_solve(quick: bool) -> dict:
         "columns_per_step": solves_per_step - 1.0,
         "step_s": t_step,
         "solve_s": t_solve,
-        "projected_paper_mesh_10s_pass_h": projected / 3600,
-        "projection": "ratio x solve time scaled by nnz(L) to the paper mesh (535.1 M) x 10 000 steps",
+    }
+    if not quick:
+        # The solve is memory-bound: its time scales with nnz(L), so a paper-mesh step is projected as this
+        # ratio times this solve scaled by the paper mesh's own nnz(L) (same friction, same ordering).
+        paper = paper_mesh_symbolic()
+        out["paper_mesh"] = paper
+        step_paper_s = ratio * t_solve * paper["nnz_l"] / info["nnz_l"]
+        out["projected_paper_mesh_10s_pass_h"] = step_paper_s * 10_000 / 3600
+        out["projection"] = (
+            "ratio x solve time scaled by nnz(L) to the paper mesh (friction 0.5, hbr's symbolic analysis) "
+            "x 10 000 steps"
+        )
+    return out
+
+
+_PASS_CHILD = r"""
+import json, os, resource, sys, time
+import hbr
+mesh = sys.argv[1]
+load0 = os.getloadavg()
+t0, c0 = time.perf_counter(), time.process_time()
+res = hbr.simulate(hbr.Scenario(road_model="full", mesh=mesh))
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+fe = res.info["fe_road"]
+print(json.dumps({
+    "wall_s": wall,
+    "cpu_s": cpu,
+    "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
+    "steps": int(res.t.size),
+    "n_dof": fe["n_dof"],
+    "nnz_l": fe["nnz_l"],
+    "factor_s": fe["factor_s"],
+    "n_solves": fe["n_solves"],
+    "threads": hbr.build_info()["rayon_threads"],
+    "load_average_before": load0,
+    "load_average_after": os.getloadavg(),
+}))
+"""
+
+
+def fe_coupled_pass(quick: bool) -> dict:
+    """The paper's case study on the full FE road, as a user runs it (``hbr.simulate``: model build,
+    factorisation, the whole coupled pass, Result), in a child process so its peak memory is its own."""
+    mesh = "coarse" if quick else "default"
+    proc = subprocess.run(
+        [sys.executable, "-c", _PASS_CHILD, mesh], capture_output=True, text=True, timeout=4 * 3600
+    )
+    if proc.returncode != 0:
+        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
+        return {"value": None, "unit": "s", "error": tail}
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {
+        "value": r["wall_s"],
+        "unit": "s",
+        "meaning": f"hbr.simulate of the paper's case study (36 km/h, class B, friction 0.5) on the full FE "
+        f"road, {mesh} mesh: wall time of the whole call, one run; peak RSS of the process (reported)",
+        "mesh": mesh,
+        "step_s": r["wall_s"] / r["steps"],
+        **r,
     }
 
 
-BENCHES = {"coupled_step_vs_solve": coupled_step_vs_solve}
+BENCHES = {"coupled_step_vs_solve": coupled_step_vs_solve, "fe_coupled_pass": fe_coupled_pass}

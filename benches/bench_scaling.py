@@ -21,14 +21,16 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 #: (label, dx, dy, soil sub-divisions) on the paper's 100 m x 22.5 m x 6 m road; one element per layer
-#: above the soil. The last is the "default" preset; the paper mesh (0.5 x 0.5, 12, two elements in the
-#: thicker layers) is not run: with friction 0.5 its factor needs ~1.5 x the 8.5 GB of the full-bond one.
+#: above the soil, except the "paper" preset (0.5 x 0.5, 12 soil elements, two elements in each layer
+#: of 0.2 m or more: 562 384 free DOFs with friction 0.5, an 8.4 GB factor). "default" and "paper" are
+#: the presets themselves.
 MESHES = [
     ("coarse", 5.0, 2.5, 4),
     ("40x15x9", 2.5, 1.5, 5),
     ("50x20x10", 2.0, 1.125, 6),
     ("80x25x11", 1.25, 0.9, 7),
     ("default", 1.0, 0.75, 8),
+    ("paper", 0.5, 0.5, 12),
 ]
 
 _CHILD = r"""
@@ -39,12 +41,15 @@ import bench_fe_peers as b
 from hbr import build_info
 from hbr.pavement import MeshSpec
 dx, dy = float(sys.argv[2]), float(sys.argv[3])
-soil, n1, n2 = (int(v) for v in sys.argv[4:7])
-spec = MeshSpec(dx=dx, dy=dy, nz=(1, 1, 1, 1, soil))
-case = b.setup("coarse", friction=0.5, spec=spec, soft_tyres=False)
-# Medians of three passes of each length: the machine may be shared.
-short = [b.hbr_pass(case, n1)[0] for _ in range(3)]
-long = [b.hbr_pass(case, n2)[0] for _ in range(3)]
+soil, n1, n2, repeats = (int(v) for v in sys.argv[4:8])
+if sys.argv[8] == "paper":
+    case = b.setup("paper", friction=0.5, soft_tyres=False)
+else:
+    spec = MeshSpec(dx=dx, dy=dy, nz=(1, 1, 1, 1, soil))
+    case = b.setup("coarse", friction=0.5, spec=spec, soft_tyres=False)
+# Medians of repeated passes of each length: the machine may be shared.
+short = [b.hbr_pass(case, n1)[0] for _ in range(repeats)]
+long = [b.hbr_pass(case, n2)[0] for _ in range(repeats)]
 med = lambda xs: float(np.median(xs))
 info = long[-1]
 out = {
@@ -61,10 +66,22 @@ print(json.dumps(out))
 """
 
 
-def _point(dx: float, dy: float, soil: int, threads: int, n1: int, n2: int) -> dict:
+def _point(label: str, dx: float, dy: float, soil: int, threads: int, n1: int, n2: int, repeats: int) -> dict:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = [sys.executable, "-c", _CHILD, HERE, str(dx), str(dy), str(soil), str(n1), str(n2)]
-    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=3600)
+    args = [
+        sys.executable,
+        "-c",
+        _CHILD,
+        HERE,
+        str(dx),
+        str(dy),
+        str(soil),
+        str(n1),
+        str(n2),
+        str(repeats),
+        label,
+    ]
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=3 * 3600)
     if proc.returncode != 0:
         tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
         return {"error": tail}
@@ -80,10 +97,14 @@ def fe_scaling(quick: bool) -> dict:
     meshes = MESHES[:4] if quick else MESHES
     rows = []
     for label, dx, dy, soil in meshes:
-        # Enough steps that the difference of the pass times is well above the noise.
+        # Enough steps that the difference of the pass times is well above the noise; on the paper mesh
+        # (a step ~1 s, a factorisation ~1 min) one pass of each length.
         n1, n2 = (100, 400) if dx >= 2.0 else (30, 90)
+        repeats = 3
+        if label == "paper":
+            n1, n2, repeats = 10, 30, 1
         for threads in (1, 2):
-            r = _point(dx, dy, soil, threads, n1, n2)
+            r = _point(label, dx, dy, soil, threads, n1, n2, repeats)
             rows.append(
                 {"mesh": label, "dx": dx, "dy": dy, "soil_layers": soil, "threads_asked": threads, **r}
             )
@@ -104,8 +125,7 @@ def fe_scaling(quick: bool) -> dict:
         "details: factor, solve, step, nnz(L), peak memory per mesh and thread count, and their exponents",
         "rows": rows,
         "exponents_vs_n_dof": fits,
-        "not_run": "the paper mesh (200 x 45 x 18, friction 0.5): ~13 GB for its factor on a shared 23 GB "
-        "machine" + ("; the default mesh (quick mode)" if quick else ""),
+        **({"not_run": "the default and paper meshes (full mode only)"} if quick else {}),
     }
 
 
