@@ -119,3 +119,29 @@ def test_metrics_bad_input():
         c.vdv(np.ones(100), 100.0, "Wk")
     with pytest.raises(ValueError, match="weighting must be one of"):
         c.vdv(np.ones(1000), FS, "Wq")
+
+
+def test_signal_check_refuses_what_it_always_refused():
+    # check_signal reads a float array's finiteness and peak from its extremes; every other input goes
+    # through finite_array as before.
+    from hbr.comfort._checks import MAX_ABS, check_signal
+
+    x = np.sin(np.linspace(0.0, 20.0, 2000))
+    assert check_signal(x, "a") is x  # a float history is taken as it is
+    for bad in (np.nan, np.inf, -np.inf):
+        y = x.copy()
+        y[1234] = bad
+        with pytest.raises(ValueError, match=r"^a contains 1 non-finite value\(s\).*flat index 1234"):
+            check_signal(y, "a")
+    for peak in (2 * MAX_ABS, -2 * MAX_ABS):  # the largest |value|, either sign
+        y = x.copy()
+        y[7] = peak
+        with pytest.raises(ValueError, match=r"^a holds \|values\| up to 2e\+30 m/s²"):
+            check_signal(y, "a")
+    assert check_signal(np.full(3, MAX_ABS), "a").size == 3
+    assert check_signal(np.ma.masked_array([1.0, 2.0]), "a").__class__ is np.ndarray  # not a subclass
+    assert check_signal([1, 2, 3], "a").dtype == np.float64
+    with pytest.raises(ValueError, match="got a scalar 1.5"):
+        check_signal(np.float64(1.5), "a")
+    with pytest.raises(ValueError, match="at least 2 are needed"):
+        check_signal(np.empty(0), "a")

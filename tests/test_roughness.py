@@ -583,3 +583,19 @@ def test_sizes_and_exponents_that_cannot_be_computed_are_refused_by_name():
     with pytest.raises(ValueError, match=r"^waviness must be a PSD exponent in \(0, 10\], got 1e\+300"):
         r.iso8608("B", 1000.0, 0.05, waviness=1e300)
     assert np.all(np.isfinite(r.iso8608("B", 200.0, 0.05, waviness=3.5, seed=1).z))
+
+
+def test_fit_lines_are_cached_per_spectrum_not_per_seed():
+    # The FIT lines (frequencies, amplitudes, coherence) are computed once per spectrum and kept; a
+    # realisation still depends on its seed only, and another spectrum gets its own lines.
+    from hbr import roughness
+
+    a = roughness.iso8608("B", 130.0, 0.05, seed=3, track_distance=1.9)
+    other = roughness.iso8608("B", 130.0, 0.05, seed=3, track_distance=1.2)
+    b = roughness.iso8608("B", 130.0, 0.05, seed=3, track_distance=1.9)
+    c = roughness.iso8608("B", 130.0, 0.05, seed=4, track_distance=1.9)
+    assert a.z.tobytes() == b.z.tobytes()
+    assert np.array_equal(other.z[0], a.z[0]) and not np.array_equal(other.z[1], a.z[1])
+    assert not np.array_equal(c.z, a.z)
+    d = roughness.iso8608("D", 130.0, 0.05, seed=3, track_distance=1.9)
+    assert np.allclose(d.z, a.z * 4.0, rtol=1e-12, atol=0.0)  # class D: Gd(n0) 16x B's, same phases

@@ -136,3 +136,36 @@ def test_scenario_from_toml_overrides(tmp_path):
 def test_bad_choices_and_numbers_name_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Scenario(**kwargs)
+
+
+def test_to_dict_is_dataclasses_asdict_with_the_seed_made_plain():
+    # to_dict builds the dict itself (asdict's deep copy of every leaf was a visible part of a campaign
+    # run's cost); the oracle is asdict, with the passengers as a list and a SeedSequence as plain data.
+    from dataclasses import asdict
+
+    def reference(sc):
+        d = asdict(sc)
+        d["passengers"] = [asdict(p) for p in sc.passengers]
+        if isinstance(sc.seed, np.random.SeedSequence):
+            d["seed"] = {"entropy": sc.seed.entropy, "spawn_key": list(sc.seed.spawn_key)}
+        return d
+
+    cases = [
+        Scenario(),
+        Scenario(
+            seed=np.random.SeedSequence(7, spawn_key=(1, 2)), speed_kmh=np.float32(40.0), lane=np.int8(2)
+        ),
+        Scenario(road_model="full", pavement_points=[[1.0, 0.5], [2, 3]], load=12500.0, friction=None),
+        Scenario(passengers=[PassengerSpec("a", 1.0)], distance=30.0, profile_file=None),
+    ]
+    for sc in cases:
+        got, want = sc.to_dict(), reference(sc)
+        assert got == want
+        assert list(got) == list(want)  # field order
+        assert all(type(got[k]) is type(want[k]) for k in want)
+        assert got["passengers"] is not want["passengers"] and got["passengers"][0] == want["passengers"][0]
+    sc = cases[2]
+    d = sc.to_dict()
+    assert d["pavement_points"] == ((1.0, 0.5), (2.0, 3.0)) and d["pavement_points"] is not sc.pavement_points
+    d["passengers"][0]["x"] = 99.0  # the dict is the caller's: the scenario does not change
+    assert sc.passengers[0].x != 99.0

@@ -80,3 +80,19 @@ def test_label():
     for bad in ("a/b", "a\\b", "", "tab\there", "x" * 65, 5, None):
         with pytest.raises(ValueError, match="^name must be"):
             check.label("name", bad)
+
+
+def test_all_finite_sees_every_non_finite_value():
+    x = np.linspace(-1e300, 1e300, 1001)  # finite, though its sum of squares overflows
+    assert check.all_finite(x) and check.all_finite(np.empty(0)) and check.all_finite(np.zeros((3, 4)))
+    for bad in (np.nan, np.inf, -np.inf):
+        for where in (0, 500, 1000):
+            y = x.copy()
+            y[where] = bad
+            assert not check.all_finite(y)
+            assert not check.all_finite(y.reshape(7, 143))
+            with pytest.raises(ValueError, match=rf"^x contains 1 non-finite value\(s\).*flat index {where}"):
+                check.finite_array("x", y)
+    y = np.zeros((4, 5))
+    y[2, 3] = np.nan
+    assert not check.all_finite(y.T)  # any layout

@@ -184,6 +184,27 @@ def test_dt_check_names_the_mode(bus):
     s.check_dt(1e-3)
     with pytest.raises(ValueError, match=r"passenger .* branch 2, 26\.\d+ Hz"):
         s.check_dt(0.01)
+    with pytest.raises(ValueError, match=r"passenger .* branch 2, 26\.\d+ Hz"):
+        s.check_dt(0.01)  # a refusal is not remembered as a pass
+
+
+def test_dt_check_is_remembered_for_the_same_matrices_only(bus):
+    # A passed check is not repeated for a system with the same M, K and tyres (every run of a
+    # campaign); a stiffer system is checked again.
+    from dataclasses import replace
+
+    from hbr.vehicle import system as system_module
+
+    s = bus.system()
+    s.check_dt(2e-3)
+    assert any(key[4] == 2e-3 for key in system_module._DT_PASSED)
+    stiff = replace(s, K=s.K * 100.0)
+    with pytest.raises(ValueError, match="cannot resolve the highest mode"):
+        stiff.check_dt(2e-3)
+    stiff_tyres = replace(s, contact_k=np.asarray(s.contact_k) * 400.0)
+    with pytest.raises(ValueError, match="cannot resolve the highest mode"):
+        stiff_tyres.check_dt(2e-3)
+    s.check_dt(2e-3)
 
 
 def test_footprints_carry_the_static_load_at_the_contact_pressure(bus):

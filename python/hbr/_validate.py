@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = [
+    "all_finite",
     "boolean",
     "choice",
     "finite_array",
@@ -178,13 +179,20 @@ def finite_array(
             raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
     if arr.size < min_size:
         raise ValueError(f"{name} must hold at least {min_size} value(s), got {arr.size}")
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         bad = np.flatnonzero(~np.isfinite(arr.reshape(-1)))
         raise ValueError(
             f"{name} contains {bad.size} non-finite value(s) (NaN or inf), first at flat index {bad[0]}; "
             "only finite values are allowed"
         )
     return arr
+
+
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every element of the real float array ``arr`` is finite, from its extremes (NaN propagates
+    through min and max, an infinity is one of them): two reductions and no temporary array, where
+    ``np.all(np.isfinite(arr))`` writes a boolean array first (a hot check: every history of a pass)."""
+    return arr.size == 0 or (math.isfinite(arr.min()) and math.isfinite(arr.max()))
 
 
 def label(name: str, value: object) -> str:

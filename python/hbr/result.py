@@ -262,10 +262,11 @@ class Result:
                     _check_history(f"{key}[{pname!r}][{axis!r}]", arr, (n,))
         for pname, arr in self.pavement.items():
             _check_history(f"pavement[{pname!r}]", arr, (n,))
-        if not np.all(np.isfinite(t)):
+        if not check.all_finite(t):
             raise ValueError("t contains NaN or inf")
         dt = np.diff(t)
-        if not (dt[0] > 0 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0)):
+        # np.allclose(dt, dt[0], rtol=1e-9, atol=0) for finite dt, without its temporaries
+        if not (dt[0] > 0 and float(np.max(np.abs(dt - dt[0]))) <= 1e-9 * float(dt[0])):
             raise ValueError(f"t must be uniformly increasing, got steps from {dt.min():g} to {dt.max():g} s")
         if (
             isinstance(self.eval_start, bool)
@@ -404,5 +405,5 @@ def _describe(arr: object) -> str:
 def _check_history(name: str, arr: object, shape: tuple[int, ...]) -> None:
     if not (isinstance(arr, np.ndarray) and arr.dtype == np.float64 and arr.shape == shape):
         raise ValueError(f"{name} must be a float64 array of shape {shape}, got {_describe(arr)}")
-    if not np.all(np.isfinite(arr)):
+    if not check.all_finite(arr):
         raise ValueError(f"{name} contains {int(np.sum(~np.isfinite(arr)))} NaN or inf value(s)")

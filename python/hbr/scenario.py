@@ -7,9 +7,10 @@ See ``examples/paper_case.toml`` for a commented file.
 
 from __future__ import annotations
 
+import copy
 import json
 import sys
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +67,16 @@ class PassengerSpec:
     @classmethod
     def paper_three(cls) -> tuple[PassengerSpec, ...]:
         return tuple(cls(name, x) for name, x in PAPER_ROWS.items())
+
+
+#: Scenario fields that Scenario.to_dict converts itself (the others are leaf values).
+_NESTED = ("passengers", "pavement_points", "seed")
+_IMMUTABLE = (str, int, float, bool, type(None))
+
+
+def _leaf(value: object) -> object:
+    """A field value as dataclasses.asdict copies it: immutable ones as they are, others deep-copied."""
+    return value if type(value) in _IMMUTABLE else copy.deepcopy(value)
 
 
 @dataclass(frozen=True)
@@ -253,11 +264,17 @@ class Scenario:
     def to_dict(self) -> dict[str, object]:
         """Plain, JSON-safe data that :meth:`from_dict` reads back (a SeedSequence seed becomes
         ``{"entropy": ..., "spawn_key": [...]}``)."""
-        d = asdict(self)
-        d["passengers"] = [asdict(p) for p in self.passengers]
+        # What dataclasses.asdict gives, without its recursive deep copy of every immutable leaf (every
+        # pass's Result holds its scenario's dict: asdict was a visible part of a campaign run's cost).
+        d = {f.name: _leaf(getattr(self, f.name)) for f in fields(self) if f.name not in _NESTED}
+        d["passengers"] = [{f.name: _leaf(getattr(p, f.name)) for f in fields(p)} for p in self.passengers]
+        pts = self.pavement_points
+        d["pavement_points"] = None if pts is None else tuple(tuple(_leaf(v) for v in pt) for pt in pts)
         if isinstance(self.seed, np.random.SeedSequence):
             d["seed"] = {"entropy": self.seed.entropy, "spawn_key": list(self.seed.spawn_key)}
-        return d
+        else:
+            d["seed"] = _leaf(self.seed)
+        return {f.name: d[f.name] for f in fields(self)}  # in field order, as asdict
 
     @classmethod
     def from_dict(cls, data: dict[str, object]) -> Scenario:

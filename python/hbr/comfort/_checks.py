@@ -3,6 +3,8 @@ every refusal is a ValueError that names the parameter, the value given and what
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hbr import _validate as check
@@ -25,10 +27,19 @@ def check_fs(fs: object) -> float:
 
 def check_signal(a: object, name: str = "a", min_samples: int = 2) -> np.ndarray:
     """A 1-D (or (..., n)) finite float array with at least ``min_samples`` samples along the last axis."""
-    arr = check.finite_array(name, a, "m/s²")
+    lo = hi = 0.0
+    plain = type(a) is np.ndarray and a.dtype == np.float64  # what finite_array would return as it is
+    if plain and a.size:
+        # The usual input (a float history): its extremes say whether it is finite and give its peak.
+        lo, hi = float(a.min()), float(a.max())
+    if plain and math.isfinite(lo) and math.isfinite(hi):
+        arr = a
+    else:
+        arr = check.finite_array(name, a, "m/s²")
+        lo, hi = (float(arr.min()), float(arr.max())) if arr.size else (0.0, 0.0)
     if arr.ndim == 0:
         raise ValueError(f"{name} must be a time history (1-D array of samples), got a scalar {arr.item()!r}")
-    peak = float(np.max(np.abs(arr))) if arr.size else 0.0
+    peak = max(hi, -lo)  # max |a|
     if peak > MAX_ABS:
         raise ValueError(f"{name} holds |values| up to {peak:.3g} m/s²; at most {MAX_ABS:g} m/s² is allowed")
     n = arr.shape[-1]

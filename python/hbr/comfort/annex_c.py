@@ -9,6 +9,8 @@ contradict it (e.g. 0.8015 "extremely uncomfortable", 0.6998 "uncomfortable"); h
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["ANNEX_C", "REACTION_LABELS", "reactions"]
@@ -42,6 +44,10 @@ def _one(v: float) -> list[str]:
 def reactions(a_w: object) -> list[str] | list[list[str]]:
     """The Annex C labels whose ranges contain ``a_w`` (m/s², >= 0): a list for a scalar, a list of lists
     for an array."""
+    if type(a_w) is float:  # the usual call (one total value): no array round trip
+        if not (math.isfinite(a_w) and a_w >= 0):
+            raise ValueError(f"a_w must be finite and >= 0 m/s² (an r.m.s. value); got {a_w!r}")
+        return _one(a_w)
     try:
         x = np.asarray(a_w, dtype=float)
     except (TypeError, ValueError):

@@ -11,6 +11,7 @@ the normalisation.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 import scipy.fft
@@ -87,10 +88,21 @@ def _phasors(rng: np.random.Generator, k: int) -> np.ndarray:
     return out
 
 
+def _coherence_terms(n: np.ndarray, distance: float, waviness: float) -> tuple[np.ndarray, np.ndarray]:
+    """γ and √(1-γ²) of the lines ``n`` (read-only)."""
+    g = coherence(n, distance, waviness)
+    rest = np.sqrt(1.0 - g * g)
+    g.setflags(write=False)
+    rest.setflags(write=False)
+    return g, rest
+
+
 def _track_coefficients(
-    amp: np.ndarray, n: np.ndarray, tracks: int, model: str, distance: float, waviness: float, kids: list
-) -> np.ndarray:
-    """Complex line coefficients (tracks, K): A·ξ_left, and for the right track A·(γ ξ_L + √(1-γ²) ξ_R)."""
+    amp: np.ndarray, n: np.ndarray, tracks: int, model: str, distance: float, waviness: float, kids: list,
+    terms: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:  # fmt: skip
+    """Complex line coefficients (tracks, K): A·ξ_left, and for the right track A·(γ ξ_L + √(1-γ²) ξ_R).
+    ``terms``: γ and √(1-γ²) of ``n`` when known (:func:`_coherence_terms`)."""
     k = amp.size
     xi_left = _phasors(np.random.default_rng(kids[1]), k)
     coeff = np.empty((tracks, k), dtype=complex)
@@ -103,8 +115,8 @@ def _track_coefficients(
             if model == "independent":
                 coeff[1] = amp * xi_right
             else:
-                g = coherence(n, distance, waviness)
-                coeff[1] = amp * (g * xi_left + np.sqrt(1.0 - g * g) * xi_right)
+                g, rest = _coherence_terms(n, distance, waviness) if terms is None else terms
+                coeff[1] = amp * (g * xi_left + rest * xi_right)
     return coeff
 
 
@@ -114,7 +126,11 @@ def _line_power(lo, hi, centre, gd_n0, w, n0, sampling):
     return gd(centre, gd_n0, w, n0) * (hi - lo)
 
 
-def _synth_fit(npts, dx, band, gd_n0, w, n0, sampling, tracks, model, distance, m_avg, kids):
+@lru_cache(maxsize=16)
+def _fit_lines(npts, dx, band, gd_n0, w, n0, sampling, m_avg):
+    """The FIT method's lines, which depend on the arguments only (not on the seed): the DFT length,
+    the bins k_lo..k_hi, their frequencies n_k (cycles/m) and amplitudes A_k (m). Cached (read-only):
+    a campaign synthesises a new realisation of the same spectrum for every run."""
     n_min, n_max = band
     nfft = scipy.fft.next_fast_len(npts, real=True)
     dn = 1.0 / (nfft * dx)
@@ -136,7 +152,23 @@ def _synth_fit(npts, dx, band, gd_n0, w, n0, sampling, tracks, model, distance, 
     amp = np.sqrt(2.0 * _line_power(lo, hi, nk, gd_n0, w, n0, sampling))
     if m_avg > 1:
         amp = amp * moving_average_response(nk, m_avg, dx)
-    coeff = _track_coefficients(amp, nk, tracks, model, distance, w, kids)
+    nk.setflags(write=False)
+    amp.setflags(write=False)
+    return nfft, k_lo, k_hi, nk, amp
+
+
+@lru_cache(maxsize=16)
+def _fit_coherence(npts, dx, band, gd_n0, w, n0, sampling, m_avg, distance):
+    """:func:`_coherence_terms` of the lines of :func:`_fit_lines` (cached alike)."""
+    return _coherence_terms(_fit_lines(npts, dx, band, gd_n0, w, n0, sampling, m_avg)[3], distance, w)
+
+
+def _synth_fit(npts, dx, band, gd_n0, w, n0, sampling, tracks, model, distance, m_avg, kids):
+    nfft, k_lo, k_hi, nk, amp = _fit_lines(npts, dx, band, gd_n0, w, n0, sampling, m_avg)
+    terms = None
+    if tracks == 2 and model == "coherent":
+        terms = _fit_coherence(npts, dx, band, gd_n0, w, n0, sampling, m_avg, distance)
+    coeff = _track_coefficients(amp, nk, tracks, model, distance, w, kids, terms)
     spec = np.zeros((tracks, nfft // 2 + 1), dtype=complex)
     # irfft computes (1/N)·Σ X_k e^{2πikm/N} with Hermitian symmetry: |X_k| = N·A_k/2 gives A_k cos(...)
     spec[:, k_lo : k_hi + 1] = coeff * (0.5 * nfft)

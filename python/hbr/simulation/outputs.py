@@ -16,12 +16,29 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray):
     """Per passenger: seat-surface accelerations (vertical m/s², roll and pitch rad/s²), the human body's
     (its centre of mass and the two upper masses, m/s²) and the seat position in the body frame (m)."""
     seats, humans, positions = {}, {}, {}
+    # Each column read out of the (steps, DOF) array once (a strided gather); every passenger gets its
+    # own (contiguous) copy of the bus's roll and pitch.
+    cols: dict[int, np.ndarray] = {}
+
+    def col(j: int) -> np.ndarray:
+        if j not in cols:
+            cols[j] = a[:, j].copy()
+            return cols[j]
+        return cols[j].copy()
+
     for name, (seat, person, i1, i2) in system.passengers.items():
         row = system.seat_rows[name]
         seat_a = a @ row
-        seats[name] = {"z": seat_a, "roll": a[:, 2].copy(), "pitch": a[:, 1].copy()}
-        com = (person.m0 * seat_a + person.m1 * a[:, i1] + person.m2 * a[:, i2]) / person.mass
-        humans[name] = {"z": com, "z1": a[:, i1].copy(), "z2": a[:, i2].copy()}
+        seats[name] = {"z": seat_a, "roll": col(2), "pitch": col(1)}
+        z1, z2 = col(i1), col(i2)
+        # (m0·seat + m1·z1 + m2·z2) / mass, the same operations in place (no temporaries)
+        com = person.m0 * seat_a
+        tmp = np.multiply(person.m1, z1)
+        com += tmp
+        np.multiply(person.m2, z2, out=tmp)
+        com += tmp
+        com /= person.mass
+        humans[name] = {"z": com, "z1": z1, "z2": z2}
         positions[name] = {"x": seat.x, "y": seat.y}
     return seats, humans, positions
 

@@ -18,6 +18,9 @@ BUS_DOFS = ("z_b", "pitch", "roll", "z_fl", "z_fr", "z_rl", "z_rr")
 #: a contact pressure that is far too low (1 Pa once gave footprints longer than the road).
 MAX_FOOTPRINT_LENGTH = 1.0
 
+#: (M, K, tyre stiffnesses and DOFs, dt, points per period) of the checks VehicleSystem.check_dt passed.
+_DT_PASSED: set[tuple] = set()
+
 
 @dataclass(frozen=True)
 class Mode:
@@ -149,6 +152,18 @@ class VehicleSystem:
         """Refuse a time step that cannot resolve the highest natural mode with ``points_per_period``
         steps per period (Newmark's period error is then below ~1.7 %)."""
         dt = _positive("dt", dt)
+        # The highest frequency depends on M, K and the tyres only: a check passed for the same matrices
+        # (every run of a campaign) is not repeated (the eigenproblem cost ~0.3 ms a run).
+        key = (
+            np.ascontiguousarray(self.M, float).tobytes(),
+            np.ascontiguousarray(self.K, float).tobytes(),
+            np.asarray(self.contact_k, float).tobytes(),
+            tuple(int(v) for v in self.contact_dof),
+            dt,
+            float(points_per_period),
+        )
+        if key in _DT_PASSED:
+            return
         top = max(self.modes(), key=lambda m: m.frequency_hz)
         limit = 1.0 / (points_per_period * top.frequency_hz)
         if dt > limit:
@@ -156,6 +171,9 @@ class VehicleSystem:
                 f"dt = {dt:g} s cannot resolve the highest mode ({top.label}, {top.frequency_hz:.2f} Hz): "
                 f"need dt <= 1/({points_per_period:g}·f) = {limit:.3g} s"
             )
+        if len(_DT_PASSED) >= 256:
+            _DT_PASSED.clear()
+        _DT_PASSED.add(key)
 
     def footprints(self, forces: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Each contact's footprint (the core's ``contact_patch_*`` arrays): ``count`` tyres side by side
