@@ -1,11 +1,17 @@
-//! Zeroed buffers for time histories.
+//! Buffers for time histories.
 //!
-//! A 10 s pass of a bus at dt = 1 ms writes about 4 MB of history. Fresh memory is faulted in page
+//! A 10 s pass of a bus at dt = 1 ms writes about 5 MB of history. Fresh memory is faulted in page
 //! by page on first write, and on virtual machines a 4 KB page fault costs about 2 µs: the faults of
 //! one rigid pass (~1000) cost as much as its integration. On Linux, buffers of 4 MB and more are
 //! therefore mapped at a 2 MB boundary and advised for transparent huge pages (`MADV_HUGEPAGE`),
 //! which turns a thousand faults into a few. Elsewhere, or when the kernel declines, the buffer is an
 //! ordinary zeroed allocation; the contents are the same either way.
+//!
+//! Even huge pages are zeroed by the kernel on first touch (5 MB written before the pass writes
+//! them). A pass that writes every value of its histories asks for [`HistoryBuffer::for_overwrite`]:
+//! a mapped buffer dropped earlier in the process (its results no longer referenced) is reused as it
+//! is, already faulted in and often still in the last-level cache. Dropped mapped buffers are kept for
+//! that up to [`POOL_BYTES`] in all; the rest are unmapped.
 
 /// A zero-initialised buffer of f64 that does not move while it lives.
 pub struct HistoryBuffer {
@@ -21,6 +27,10 @@ enum Inner {
 /// Buffers of at least this size (bytes) are huge-page candidates.
 const HUGE_THRESHOLD: usize = 4 << 20;
 
+/// At most this many bytes of dropped mapped buffers are kept for reuse by
+/// [`HistoryBuffer::for_overwrite`].
+pub const POOL_BYTES: usize = 128 << 20;
+
 impl HistoryBuffer {
     /// `len` zeros.
     pub fn zeroed(len: usize) -> Self {
@@ -35,6 +45,22 @@ impl HistoryBuffer {
         HistoryBuffer {
             inner: Inner::Heap(vec![0.0; len]),
         }
+    }
+
+    /// `len` values of unspecified contents (zeros, or the finite or non-finite values of an earlier
+    /// buffer): for a caller that writes every value before anything reads it. Large buffers are
+    /// reused from the pool of dropped ones when one fits (at least `len` values, at most twice
+    /// as many), else mapped fresh as in [`zeroed`](Self::zeroed).
+    pub fn for_overwrite(len: usize) -> Self {
+        #[cfg(target_os = "linux")]
+        if len * std::mem::size_of::<f64>() >= HUGE_THRESHOLD {
+            if let Some(m) = mapped::take(len) {
+                return HistoryBuffer {
+                    inner: Inner::Mapped(m),
+                };
+            }
+        }
+        Self::zeroed(len)
     }
 
     /// Whether the buffer was mapped with the huge-page advice (a diagnostic for benchmarks).
@@ -70,6 +96,15 @@ impl std::fmt::Debug for HistoryBuffer {
     }
 }
 
+impl Drop for HistoryBuffer {
+    fn drop(&mut self) {
+        #[cfg(target_os = "linux")]
+        if let Inner::Mapped(m) = std::mem::replace(&mut self.inner, Inner::Heap(Vec::new())) {
+            mapped::give(m);
+        }
+    }
+}
+
 impl Clone for HistoryBuffer {
     fn clone(&self) -> Self {
         let mut b = HistoryBuffer::zeroed(self.as_slice().len());
@@ -81,6 +116,33 @@ impl Clone for HistoryBuffer {
 #[cfg(target_os = "linux")]
 mod mapped {
     use std::ptr::NonNull;
+    use std::sync::Mutex;
+
+    /// Dropped buffers kept for [`take`] (at most [`super::POOL_BYTES`] of mappings in all).
+    static POOL: Mutex<Vec<Mapped>> = Mutex::new(Vec::new());
+
+    /// A pooled buffer of at least `len` values and at most twice as many (the smallest), as `len`.
+    pub fn take(len: usize) -> Option<Mapped> {
+        let mut pool = POOL.lock().ok()?;
+        let fits = |m: &Mapped| m.capacity() >= len && m.capacity() <= 2 * len;
+        let (i, _) = pool
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| fits(m))
+            .min_by_key(|(_, m)| m.capacity())?;
+        let mut m = pool.swap_remove(i);
+        m.len = len;
+        Some(m)
+    }
+
+    /// Keep `m` for reuse if the pool has room; else unmap it.
+    pub fn give(m: Mapped) {
+        let Ok(mut pool) = POOL.lock() else { return };
+        let held: usize = pool.iter().map(|p| p.size).sum();
+        if held + m.size <= super::POOL_BYTES {
+            pool.push(m);
+        }
+    }
 
     const HUGE_PAGE: usize = 2 << 20;
 
@@ -132,14 +194,21 @@ mod mapped {
             })
         }
 
+        /// Values the mapping holds from `data`.
+        fn capacity(&self) -> usize {
+            (self.size - (self.data.as_ptr() as usize - self.base.as_ptr() as usize))
+                / std::mem::size_of::<f64>()
+        }
+
         pub fn as_slice(&self) -> &[f64] {
-            // SAFETY: `len` f64 from `data` are inside the mapping, zero-initialised by the kernel,
-            // aligned (a 2 MB boundary) and borrowed with self.
+            // SAFETY: `len` f64 from `data` are inside the mapping (len <= capacity), initialised
+            // (zeroed by the kernel, or written since), aligned (a 2 MB boundary) and borrowed with
+            // self.
             unsafe { std::slice::from_raw_parts(self.data.as_ptr(), self.len) }
         }
 
         pub fn as_mut_slice(&mut self) -> &mut [f64] {
-            // SAFETY: as above, borrowed mutably with self.
+            // SAFETY: as above, borrowed mutably with self (a pooled mapping has no other owner).
             unsafe { std::slice::from_raw_parts_mut(self.data.as_ptr(), self.len) }
         }
     }
@@ -174,5 +243,21 @@ mod tests {
                 cfg!(target_os = "linux") && len * 8 >= HUGE_THRESHOLD
             );
         }
+    }
+
+    /// A buffer for overwriting has the length asked for and is writable, whether it comes from the
+    /// pool (a dropped buffer of a fitting size) or not (none fits).
+    #[test]
+    fn buffers_for_overwrite_have_their_length() {
+        for len in [7usize, 600_000, 700_000, 3_000_000, 600_000] {
+            let mut b = HistoryBuffer::for_overwrite(len);
+            assert_eq!(b.as_slice().len(), len);
+            b.as_mut_slice().fill(1.5);
+            assert!(b.as_slice().iter().all(|&v| v == 1.5));
+            drop(b);
+        }
+        // Zeroed buffers stay zeroed after pooled ones were written.
+        let z = HistoryBuffer::zeroed(600_000);
+        assert!(z.as_slice().iter().all(|&v| v == 0.0));
     }
 }

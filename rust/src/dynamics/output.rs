@@ -35,6 +35,18 @@ pub struct HistoriesMut<'a> {
 }
 
 impl VehicleOutput {
+    /// Histories of unspecified contents ([`HistoryBuffer::for_overwrite`]), for a pass that writes
+    /// every value of every history (a large buffer dropped earlier is reused without zeroing).
+    pub fn for_overwrite(n_dof: usize, n_contacts: usize, n_samples: usize) -> Self {
+        let len = n_samples * (3 * n_dof + 4 * n_contacts);
+        VehicleOutput {
+            n_dof,
+            n_contacts,
+            n_samples,
+            buf: HistoryBuffer::for_overwrite(len),
+        }
+    }
+
     pub fn zeroed(n_dof: usize, n_contacts: usize, n_samples: usize) -> Self {
         let len = n_samples * (3 * n_dof + 4 * n_contacts);
         VehicleOutput {

@@ -134,7 +134,7 @@ pub(super) fn diverged(
     }
 }
 
-/// The vehicles of a pass, validated, with their steppers and zeroed histories (refused before
+/// The vehicles of a pass, validated, with their steppers and histories to be written (refused before
 /// allocating when the histories could not fit), and the divergence limit of `opts`.
 pub(super) fn new_lives(
     runs: &[VehicleRun],
@@ -226,7 +226,9 @@ pub(super) fn new_lives(
         let mut state = vec![0.0; 3 * n];
         state[..n].copy_from_slice(&run.q0);
         state[n..2 * n].copy_from_slice(&run.v0);
-        let out = VehicleOutput::zeroed(n, nc, ns);
+        // Every history is written at every sample by the loops (the rigid one zeroes the road
+        // deflection), so a reused buffer needs no zeroing.
+        let out = VehicleOutput::for_overwrite(n, nc, ns);
         lives.push(Live {
             q_new: vec![0.0; n],
             x0: run.x0,

@@ -82,6 +82,8 @@ pub(super) fn rigid_run(
     // x = [q; q̇; q̈; f]: the state and this step's road input, the operand of the step product.
     let mut x = vec![0.0; m3 + nc];
     x[..m3].copy_from_slice(&live.state);
+    // A rigid road does not deflect (the histories are not zeroed: `VehicleOutput::for_overwrite`).
+    live.out.histories_mut().road_deflection[nc..].fill(0.0);
     let mut first = 1;
     while first <= run_to {
         if first % CHUNK == 0 {

@@ -113,8 +113,10 @@ impl<'p> Lane<'p> {
         let (n, nc, ns) = (self.live.stepper.n, self.live.stepper.nc, self.n_steps + 1);
         match self.record {
             Record::All => {
-                let mut out = VehicleOutput::zeroed(n, nc, ns);
+                let mut out = VehicleOutput::for_overwrite(n, nc, ns);
                 let (to, from) = (out.histories_mut(), self.live.out.histories_mut());
+                // The steps write every other history; a rigid road does not deflect.
+                to.road_deflection.fill(0.0);
                 to.q[..n].copy_from_slice(&from.q[..n]);
                 to.v[..n].copy_from_slice(&from.v[..n]);
                 to.a[..n].copy_from_slice(&from.a[..n]);
@@ -152,7 +154,8 @@ unsafe fn step_block_avx2(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<
 fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&AtomicBool>) {
     // The accelerations of all the block's runs in one buffer: a few huge pages instead of a page
     // fault every 4 KB of each run's own (a run of 10 000 steps keeps 1 MB).
-    let mut slab = HistoryBuffer::zeroed(block.iter().map(|l| l.slab_len()).sum());
+    // Each run writes all its rows (a run that stops early is an error, its rows never read).
+    let mut slab = HistoryBuffer::for_overwrite(block.iter().map(|l| l.slab_len()).sum());
     let mut starts = Vec::with_capacity(block.len());
     let mut regions: Vec<&mut [f64]> = Vec::with_capacity(block.len());
     let mut rest = slab.as_mut_slice();
