@@ -4,8 +4,8 @@ numbers).
     python benches/table.py            # rewrite the table between the markers in README.md
     python benches/table.py --check    # exit 1 when README.md's table differs from the JSON's
 
-Each entry's row comes from the newest results file that holds it (files sort by name:
-``<what>_<YYYY-MM-DD>_<conditions>.json``; a full-mode run goes before any ``--quick`` one): its value
+Each entry's row comes from the newest results file that holds it (files sort by the date in
+their name, ``<what>_<YYYY-MM-DD>_<conditions>.json``, then by name; a full-mode run goes before any ``--quick`` one): its value
 (the median) with the min-max of the repeats, its target (from the entry's meaning), the conditions of
 that run (the file's name: ``quiet`` or ``contended``), the machine and how long the entry took. A
 failed or missing-peer entry says so.
@@ -75,12 +75,19 @@ def _machine(m: dict) -> str:
     return text
 
 
+def _run_order(path: Path) -> tuple[str, str]:
+    """Files by the date in their name (``<what>_<YYYY-MM-DD>_...``), then by name: the newest run of an
+    entry wins whatever file its runner wrote it to."""
+    found = re.search(r"_(\d{4}-\d{2}-\d{2})(?:_|\.json$)", path.name)
+    return (found.group(1) if found else "", path.name)
+
+
 def collect(results: Path = RESULTS) -> dict[str, tuple[str, dict, dict]]:
     """{entry: (file name, its result, the file's machine)} from the newest file holding each entry; a
     full-mode run (the size the entry's target is set for) is preferred to any --quick one."""
     rows: dict[str, tuple[str, dict, dict]] = {}
     full: set[str] = set()  # entries some full-mode file holds: a --quick run never stands in for them
-    for path in sorted(results.glob("*.json")):
+    for path in sorted(results.glob("*.json"), key=_run_order):
         data = json.loads(path.read_text())
         quick = bool(data.get("quick"))
         for name, res in data.get("results", {}).items():

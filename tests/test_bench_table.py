@@ -61,3 +61,18 @@ def test_each_entry_comes_from_the_newest_file_holding_it(tmp_path):
     assert "| `w` |  | 7 | `a_2026-03-01_quiet_quick.json` |" in text
     with pytest.raises(ValueError, match="lacks the markers"):
         table.render("no markers here", text)
+
+
+def test_the_newest_run_wins_whatever_its_file_is_named(tmp_path):
+    """Files are ordered by the date in their name, not alphabetically: an entry measured again by
+    another runner invocation ("coupled_..." sorts before "fe_step_...") shows its newer value."""
+    table = _table_module()
+    machine = {"cpu": "c", "cores": 2, "read_bandwidth_GBps": 1.0}
+    for name, value in (
+        ("fe_step_2026-01-01_quiet_full.json", 1.13),
+        ("coupled_2026-02-01_quiet_full.json", 1.25),
+    ):
+        results = {"coupled_step_vs_solve": {"value": value, "unit": "x"}}
+        (tmp_path / name).write_text(json.dumps({"machine": machine, "quick": False, "results": results}))
+    row = table.table(tmp_path).split("| `coupled_step_vs_solve` |")[1].splitlines()[0]
+    assert "1.25×" in row and "coupled_2026-02-01_quiet_full.json" in row
