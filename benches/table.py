@@ -5,10 +5,10 @@ numbers).
     python benches/table.py --check    # exit 1 when README.md's table differs from the JSON's
 
 Each entry's row comes from the newest results file that holds it (files sort by the date in
-their name, ``<what>_<YYYY-MM-DD>_<conditions>.json``, then by name; a full-mode run goes before any ``--quick`` one): its value
-(the median) with the min-max of the repeats, its target (from the entry's meaning), the conditions of
-that run (the file's name: ``quiet`` or ``contended``), the machine and how long the entry took. A
-failed or missing-peer entry says so.
+their name, ``<what>_<YYYY-MM-DD>_<conditions>.json``, then by name; a full-mode run goes before any
+``--quick`` one): its value (the median) with the min-max of the repeats, its target (from the
+entry's meaning), the conditions of that run (the file's name: ``quiet`` or ``contended``), the machine
+and how long the entry took. A failed or missing-peer entry says so.
 """
 
 from __future__ import annotations
