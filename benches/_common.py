@@ -1,8 +1,12 @@
-"""Helpers shared by the benchmark modules: repeated timing and the machine's read bandwidth."""
+"""Helpers shared by the benchmark modules: repeated timing, the machine's read bandwidth, and
+measurements run in a child process."""
 
 from __future__ import annotations
 
+import json
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
@@ -104,3 +108,16 @@ def ratio_of(peer: dict[str, float], hbr: dict[str, float]) -> dict[str, float]:
         "min": peer["min"] / hbr["max"],
         "max": peer["max"] / hbr["min"],
     }
+
+
+def child_json(code: str, *args: str, env: dict[str, str] | None = None, timeout: float = 3600) -> dict:
+    """Run ``python -c code args...`` in a child process (its own peak memory, its own thread settings
+    through ``env``) and return the JSON object of its last stdout line, or ``{"error": ...}`` with the
+    last line of its stderr when it fails."""
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, timeout=timeout
+    )
+    if proc.returncode != 0:
+        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
+        return {"error": tail}
+    return json.loads(proc.stdout.strip().splitlines()[-1])

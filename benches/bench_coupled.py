@@ -3,12 +3,9 @@ the same factor, and the projected time of a 10 s pass on the paper's mesh."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-
 import numpy as np
 
+from _common import child_json
 from hbr import _core
 from hbr.road_models import fe_road
 from hbr.scenario import Scenario
@@ -31,12 +28,10 @@ def paper_mesh_symbolic() -> dict:
     """nnz(L) of the scenario's own matrix on the paper mesh (200 x 45 x 18 hex8, friction 0.5: split
     interfaces) from hbr's symbolic analysis with the pass's ordering (K̂ = K + a0 M + a1 C has K's
     pattern), in a child process: the model's 3 GB do not stay in the benchmark's process."""
-    args = [sys.executable, "-c", _PAPER_NNZ_CHILD]
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=3600)
-    if proc.returncode != 0:
-        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
-        raise RuntimeError(f"paper-mesh symbolic analysis failed: {tail}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    out = child_json(_PAPER_NNZ_CHILD)
+    if "error" in out:
+        raise RuntimeError(f"paper-mesh symbolic analysis failed: {out['error']}")
+    return out
 
 
 def coupled_step_vs_solve(quick: bool) -> dict:
@@ -127,13 +122,9 @@ def fe_coupled_pass(quick: bool) -> dict:
     """The paper's case study on the full FE road, as a user runs it (``hbr.simulate``: model build,
     factorisation, the whole coupled pass, Result), in a child process so its peak memory is its own."""
     mesh = "coarse" if quick else "default"
-    proc = subprocess.run(
-        [sys.executable, "-c", _PASS_CHILD, mesh], capture_output=True, text=True, timeout=4 * 3600
-    )
-    if proc.returncode != 0:
-        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
-        return {"value": None, "unit": "s", "error": tail}
-    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    r = child_json(_PASS_CHILD, mesh, timeout=4 * 3600)
+    if "error" in r:
+        return {"value": None, "unit": "s", "error": r["error"]}
     return {
         "value": r["wall_s"],
         "unit": "s",

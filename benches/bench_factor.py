@@ -9,16 +9,13 @@ and reports the paper mesh (200 x 45 x 18) too.
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
-import sys
 import time
 
 import numpy as np
 import scipy.sparse as sp
 
-from _common import missing, repeat_times, stats
+from _common import child_json, missing, repeat_times, stats
 
 _CACHE: dict[str, dict] = {}
 
@@ -248,12 +245,7 @@ print(json.dumps(out))
 def _paper_run() -> dict:
     """hbr on the paper mesh in a child process (clean peak memory); refused when it would not fit."""
     here = os.path.dirname(os.path.abspath(__file__))
-    proc = subprocess.run(
-        [sys.executable, "-c", _PAPER_SCRIPT, here], capture_output=True, text=True, timeout=4 * 3600
-    )
-    if proc.returncode != 0:
-        return {"error": proc.stderr.strip().splitlines()[-1] if proc.stderr else f"exit {proc.returncode}"}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return child_json(_PAPER_SCRIPT, here, timeout=4 * 3600)
 
 
 def _bandwidth_gbps(threads: int, size_bytes: int = 512 * 2**20, repeats: int = 5) -> list[float]:

@@ -11,12 +11,11 @@ coupled step is the steady-state difference of two pass lengths (medians of thre
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
-import sys
 
 import numpy as np
+
+from _common import child_json
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -68,24 +67,8 @@ print(json.dumps(out))
 
 def _point(label: str, dx: float, dy: float, soil: int, threads: int, n1: int, n2: int, repeats: int) -> dict:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    args = [
-        sys.executable,
-        "-c",
-        _CHILD,
-        HERE,
-        str(dx),
-        str(dy),
-        str(soil),
-        str(n1),
-        str(n2),
-        str(repeats),
-        label,
-    ]
-    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=3 * 3600)
-    if proc.returncode != 0:
-        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
-        return {"error": tail}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    args = (HERE, str(dx), str(dy), str(soil), str(n1), str(n2), str(repeats), label)
+    return child_json(_CHILD, *args, env=env, timeout=3 * 3600)
 
 
 def fit_exponent(n: list[float], t: list[float]) -> float:
