@@ -47,16 +47,6 @@ impl VehicleOutput {
         }
     }
 
-    pub fn zeroed(n_dof: usize, n_contacts: usize, n_samples: usize) -> Self {
-        let len = n_samples * (3 * n_dof + 4 * n_contacts);
-        VehicleOutput {
-            n_dof,
-            n_contacts,
-            n_samples,
-            buf: HistoryBuffer::zeroed(len),
-        }
-    }
-
     /// (start, values per sample) of each history in [`VEHICLE_HISTORIES`] order.
     pub fn layout(&self) -> [(usize, usize); 7] {
         let (bn, bc) = (
