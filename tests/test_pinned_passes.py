@@ -1,9 +1,11 @@
 """Refactorings of the core keep a pass's results: values recorded before (tests/pinned_passes.py),
 on profiles made of integer arithmetic so the inputs carry the same bits on every machine.
 
-The rigid road is pinned to 1e-13 of each history's scale (on the recording machine the results are
-bit-identical; another CPU's BLAS may round the static equilibrium differently in the last bit); the FE
-road to 1e-12 (its sparse kernels pick SIMD paths by CPU)."""
+Both roads are pinned to 1e-12 of each history's scale. On the recording machine the rigid road's
+results are bit-identical, but another CPU's BLAS rounds the static equilibrium (numpy's solve) in its
+last bits, and the pass carries that on: 3.1e-13 of the scale measured on an AMD EPYC (Zen) host, where
+1e-13 failed; the FE road's sparse kernels also pick SIMD paths by CPU. A change of the physics or of the
+step's arithmetic beyond round-off is many orders above this."""
 
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ def test_pass_results_are_pinned(name):
     result = run(name)
     want = PINNED[name]
     assert len(result.t) == want["n"]
-    rtol = 1e-13 if name.startswith("rigid") else 1e-12
+    rtol = 1e-12
     for key in ARRAYS:
         arr = np.asarray(getattr(result, key))
         scale = want[key]["scale"]

@@ -21,6 +21,37 @@ MAX_FOOTPRINT_LENGTH = 1.0
 #: (M, K, tyre stiffnesses and DOFs, dt, points per period) of the checks VehicleSystem.check_dt passed.
 _DT_PASSED: set[tuple] = set()
 
+#: The arrays (and the pressure) the vehicle-only part of VehicleSystem.core_dict comes from.
+_CORE_FIELDS = (
+    "M",
+    "C",
+    "K",
+    "gravity",
+    "contact_dof",
+    "contact_k",
+    "contact_c",
+    "contact_x",
+    "contact_y",
+    "contact_track",
+    "contact_tyres",
+    "contact_tyre_width",
+    "contact_tyre_spacing",
+    "contact_pressure",
+)
+
+#: The vehicle-only part of VehicleSystem.core_dict (matrices, contacts, static tyre forces, footprints)
+#: by the content of _CORE_FIELDS: every run of a campaign drives the same vehicle, and forming it costs
+#: ~0.2 ms a call (a static solve and the footprints' checks), a tenth of a rigid-road pass.
+_CORE_STATIC: dict[tuple, dict[str, object]] = {}
+
+
+def _content(v) -> object:
+    """A hashable value that changes with ``v``'s content (an array's type, shape and bytes)."""
+    if v is None or isinstance(v, float | int):
+        return v
+    a = v if isinstance(v, np.ndarray) else np.asarray(v)
+    return (a.dtype.char, a.shape, a.tobytes())
+
 
 @dataclass(frozen=True)
 class Mode:
@@ -218,28 +249,43 @@ class VehicleSystem:
         }
 
     def core_dict(self, *, x0: float, speed: float, y0: float = 0.0) -> dict[str, object]:
-        """The dict the core's ``simulate_pass`` takes, starting at static equilibrium."""
+        """The dict the core's ``simulate_pass`` takes, starting at static equilibrium at ``x0`` (m),
+        ``y0`` (m) and ``speed`` (m/s). Its vehicle-only part is formed once per vehicle content (its
+        arrays read-only copies, shared between calls; the lists and the dict are the caller's own)."""
+        key = tuple(_content(getattr(self, name)) for name in _CORE_FIELDS)
+        static = _CORE_STATIC.get(key)
+        if static is None:
+            static = self._core_static()
+            if len(_CORE_STATIC) >= 64:
+                _CORE_STATIC.clear()
+            _CORE_STATIC[key] = static
+        d = {k: list(v) if isinstance(v, list) else v for k, v in static.items()}
+        d.update(x0=float(x0), y0=float(y0), speed=float(speed), q0=np.zeros(self.n), v0=np.zeros(self.n))
+        return d
+
+    def _core_static(self) -> dict[str, object]:
+        """The vehicle-only part of :meth:`core_dict` (arrays as read-only copies)."""
         _, forces = self.static_state()
-        n = self.n
         fp = self.footprints(forces)
+
+        def frozen(a) -> np.ndarray:
+            a = np.array(a, dtype=float, order="C")
+            a.setflags(write=False)
+            return a
+
         return {
             "contact_patch_length": [float(v) for v in fp["length"]],
             "contact_patch_width": [float(v) for v in fp["width"]],
             "contact_patch_count": [int(v) for v in fp["count"]],
             "contact_patch_spacing": [float(v) for v in fp["spacing"]],
-            "M": np.ascontiguousarray(self.M),
-            "C": np.ascontiguousarray(self.C),
-            "K": np.ascontiguousarray(self.K),
+            "M": frozen(self.M),
+            "C": frozen(self.C),
+            "K": frozen(self.K),
             "contact_dof": [int(v) for v in self.contact_dof],
             "contact_track": [int(v) for v in self.contact_track],
-            "contact_k": np.asarray(self.contact_k, float),
-            "contact_c": np.asarray(self.contact_c, float),
-            "contact_x": np.asarray(self.contact_x, float),
-            "contact_y": np.asarray(self.contact_y, float),
-            "contact_static_force": np.asarray(forces, float),
-            "x0": float(x0),
-            "y0": float(y0),
-            "speed": float(speed),
-            "q0": np.zeros(n),
-            "v0": np.zeros(n),
+            "contact_k": frozen(self.contact_k),
+            "contact_c": frozen(self.contact_c),
+            "contact_x": frozen(self.contact_x),
+            "contact_y": frozen(self.contact_y),
+            "contact_static_force": frozen(forces),
         }

@@ -63,8 +63,75 @@ impl Newmark {
 /// roads advance their rates.
 #[inline(always)]
 pub fn advance(a: &[f64; 8], q1: f64, q0: f64, v0: f64, acc0: f64) -> (f64, f64) {
-    let acc1 = a[0] * (q1 - q0) - a[2] * v0 - a[3] * acc0;
-    (v0 + (a[6] * acc0 + a[7] * acc1), acc1)
+    let acc1 = acceleration(a, q1, q0, v0, acc0);
+    (velocity_from(a, v0, acc0, acc1), acc1)
+}
+
+/// [`advance`]'s q̈₁ = a0 (q₁ − q₀) − a2 q̇₀ − a3 q̈₀.
+#[inline(always)]
+fn acceleration(a: &[f64; 8], q1: f64, q0: f64, v0: f64, acc0: f64) -> f64 {
+    a[0] * (q1 - q0) - a[2] * v0 - a[3] * acc0
+}
+
+/// [`advance`]'s q̇₁ = q̇₀ + a6 q̈₀ + a7 q̈₁.
+#[inline(always)]
+fn velocity_from(a: &[f64; 8], v0: f64, acc0: f64, acc1: f64) -> f64 {
+    v0 + (a[6] * acc0 + a[7] * acc1)
+}
+
+/// [`advance`] of L independent DOFs (the runs of a lockstep block) in place: (q, q̇, q̈) ← (q₁, q̇₁,
+/// q̈₁), each the scalar's value bit for bit. One array operation at a time, so that it compiles to
+/// SIMD across the DOFs.
+#[inline(always)]
+pub fn advance_lanes<const L: usize>(
+    a: &[f64; 8],
+    q1: &[f64; L],
+    q: &mut [f64; L],
+    v: &mut [f64; L],
+    acc: &mut [f64; L],
+) {
+    let acc1: [f64; L] = std::array::from_fn(|w| acceleration(a, q1[w], q[w], v[w], acc[w]));
+    let v1: [f64; L] = std::array::from_fn(|w| velocity_from(a, v[w], acc[w], acc1[w]));
+    (*q, *v, *acc) = (*q1, v1, acc1);
+}
+
+/// [`advance`] of every DOF of `q` in place, (q, q̇, q̈) ← (q₁, q̇₁, q̈₁), each the scalar's value bit for
+/// bit, also written to the history rows `rec` = (q, q̇, q̈): four DOFs at a time through
+/// [`advance_lanes`] (SIMD; fixed-size copies, no library call per row), the rest one by one.
+#[inline(always)]
+pub fn advance_all(
+    a: &[f64; 8],
+    q1: &[f64],
+    q: &mut [f64],
+    v: &mut [f64],
+    acc: &mut [f64],
+    rec: (&mut [f64], &mut [f64], &mut [f64]),
+) {
+    fn quad(s: &mut [f64]) -> &mut [f64; 4] {
+        s.try_into().expect("chunks of 4")
+    }
+    let n = q.len();
+    let (q1, v, acc) = (&q1[..n], &mut v[..n], &mut acc[..n]);
+    let (qo, vo, ao) = (&mut rec.0[..n], &mut rec.1[..n], &mut rec.2[..n]);
+    let state = q
+        .chunks_exact_mut(4)
+        .zip(v.chunks_exact_mut(4))
+        .zip(acc.chunks_exact_mut(4))
+        .zip(q1.chunks_exact(4));
+    let rows = qo
+        .chunks_exact_mut(4)
+        .zip(vo.chunks_exact_mut(4))
+        .zip(ao.chunks_exact_mut(4));
+    for ((((q, v), acc), q1), ((qo, vo), ao)) in state.zip(rows) {
+        let (q, v, acc) = (quad(q), quad(v), quad(acc));
+        advance_lanes(a, q1.try_into().expect("chunks of 4"), q, v, acc);
+        (*quad(qo), *quad(vo), *quad(ao)) = (*q, *v, *acc);
+    }
+    for i in n - n % 4..n {
+        let (v1, a1) = advance(a, q1[i], q[i], v[i], acc[i]);
+        (q[i], v[i], acc[i]) = (q1[i], v1, a1);
+        (qo[i], vo[i], ao[i]) = (q1[i], v1, a1);
+    }
 }
 
 /// The velocity q̇₁ that a trial displacement `q1` implies: q̇₁ = a1 (q₁ − q₀) − a4 q̇₀ − a5 q̈₀ (the same
@@ -142,6 +209,61 @@ mod tests {
         let (v1, acc1) = advance(&a, q1, q0, v0, acc);
         assert!((acc1 - acc).abs() < 1e-6, "{acc1}");
         assert!((v1 - (v0 + acc * dt)).abs() < 1e-12, "{v1}");
+    }
+
+    /// The SIMD forms (`advance_lanes` on 8 lanes, `advance_all` on 1–13 DOFs: whole quads and the
+    /// rest) give `advance`'s values bit for bit, state and history rows alike.
+    #[test]
+    fn lane_and_slice_updates_equal_the_scalar_one_bit_for_bit() {
+        let mut next = crate::test_util::uniform(11);
+        let a = Newmark::new(1e-3, 0.3025, 0.6).unwrap().constants();
+        for n in 1..=13usize {
+            let vals = |next: &mut dyn FnMut() -> f64, scale: f64| -> Vec<f64> {
+                (0..n).map(|_| scale * next()).collect()
+            };
+            let (q1, q, v, acc) = (
+                vals(&mut next, 1e-2),
+                vals(&mut next, 1e-2),
+                vals(&mut next, 1.0),
+                vals(&mut next, 50.0),
+            );
+            let want: Vec<(f64, f64)> = (0..n)
+                .map(|i| advance(&a, q1[i], q[i], v[i], acc[i]))
+                .collect();
+            let (mut qs, mut vs, mut accs) = (q.clone(), v.clone(), acc.clone());
+            let (mut qo, mut vo, mut ao) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            advance_all(
+                &a,
+                &q1,
+                &mut qs,
+                &mut vs,
+                &mut accs,
+                (&mut qo, &mut vo, &mut ao),
+            );
+            for i in 0..n {
+                let (v1, a1) = want[i];
+                for (got, want) in [
+                    (qs[i], q1[i]),
+                    (vs[i], v1),
+                    (accs[i], a1),
+                    (qo[i], q1[i]),
+                    (vo[i], v1),
+                    (ao[i], a1),
+                ] {
+                    assert_eq!(got.to_bits(), want.to_bits(), "n = {n}, DOF {i}");
+                }
+            }
+            if n == 8 {
+                let arr = |s: &[f64]| -> [f64; 8] { s.try_into().unwrap() };
+                let (mut ql, mut vl, mut al) = (arr(&q), arr(&v), arr(&acc));
+                advance_lanes(&a, &arr(&q1), &mut ql, &mut vl, &mut al);
+                for i in 0..8 {
+                    assert_eq!(vl[i].to_bits(), want[i].0.to_bits());
+                    assert_eq!(al[i].to_bits(), want[i].1.to_bits());
+                    assert_eq!(ql[i].to_bits(), q1[i].to_bits());
+                }
+            }
+        }
     }
 
     #[test]

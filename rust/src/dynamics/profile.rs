@@ -9,7 +9,29 @@ use crate::error::{HbrError, Result};
 pub struct RoughnessProfile {
     x0: f64,
     dx: f64,
-    tracks: Vec<Vec<f64>>,
+    /// Samples per track (≥ 2).
+    n_samples: usize,
+    /// Per track, its n_samples − 1 intervals: what [`sample`](Self::sample) reads, one load a call.
+    intervals: Vec<Vec<Interval>>,
+}
+
+/// The interval [x_i, x_i + dx] of a track: r_i, r_{i+1} − r_i and the slope (r_{i+1} − r_i)/dx, formed
+/// once (the same expressions, hence the same bits, as forming them at each sample).
+#[derive(Debug, Clone, Copy)]
+struct Interval {
+    r: f64,
+    rise: f64,
+    slope: f64,
+}
+
+fn intervals(t: &[f64], dx: f64) -> Vec<Interval> {
+    t.windows(2)
+        .map(|w| Interval {
+            r: w[0],
+            rise: w[1] - w[0],
+            slope: (w[1] - w[0]) / dx,
+        })
+        .collect()
 }
 
 impl RoughnessProfile {
@@ -51,44 +73,77 @@ impl RoughnessProfile {
                 ));
             }
         }
-        Ok(RoughnessProfile { x0, dx, tracks })
+        Ok(RoughnessProfile {
+            x0,
+            dx,
+            n_samples: n,
+            intervals: tracks.iter().map(|t| intervals(t, dx)).collect(),
+        })
     }
 
     /// A profile of zero elevation (smooth road) on `n_tracks` tracks covering [x0, x1].
     pub fn flat(n_tracks: usize, x0: f64, x1: f64) -> Self {
+        let dx = (x1 - x0).max(1.0);
         RoughnessProfile {
             x0,
-            dx: (x1 - x0).max(1.0),
-            tracks: vec![vec![0.0; 2]; n_tracks.max(1)],
+            dx,
+            n_samples: 2,
+            intervals: vec![intervals(&[0.0; 2], dx); n_tracks.max(1)],
         }
     }
 
     pub fn n_tracks(&self) -> usize {
-        self.tracks.len()
+        self.intervals.len()
     }
 
     /// The covered interval [x_start, x_end] in m.
     pub fn extent(&self) -> (f64, f64) {
-        (
-            self.x0,
-            self.x0 + self.dx * (self.tracks[0].len() - 1) as f64,
-        )
+        (self.x0, self.x0 + self.dx * (self.n_samples - 1) as f64)
     }
 
     /// Elevation (m) and slope dr/dx (-) on `track` at `x`; None when x is outside the profile.
     #[inline]
     pub fn sample(&self, track: usize, x: f64) -> Option<(f64, f64)> {
-        let t = &self.tracks[track];
+        self.track(track).sample(x)
+    }
+
+    /// One track, for sampling many points of it (the lookups of the track done once).
+    #[inline]
+    pub fn track(&self, track: usize) -> Track<'_> {
+        Track {
+            x0: self.x0,
+            dx: self.dx,
+            intervals: &self.intervals[track],
+        }
+    }
+}
+
+/// One track of a [`RoughnessProfile`].
+#[derive(Debug, Clone, Copy)]
+pub struct Track<'a> {
+    x0: f64,
+    dx: f64,
+    intervals: &'a [Interval],
+}
+
+impl Track<'_> {
+    /// Elevation (m) and slope dr/dx (-) at `x`; None when x is outside the track.
+    #[inline(always)]
+    pub fn sample(&self, x: f64) -> Option<(f64, f64)> {
+        let t = self.intervals;
         let s = (x - self.x0) / self.dx;
-        let last = (t.len() - 1) as f64;
+        let last = t.len() as f64;
         if !(s >= -1e-9 && s <= last + 1e-9) {
             return None;
         }
-        // Interval index; the end point belongs to the last interval.
-        let i = (s.max(0.0) as usize).min(t.len() - 2); // truncation = floor for s >= 0
+        // Interval index; the end point belongs to the last interval. Truncation = floor for s >= 0.
+        // SAFETY: s.max(0.0) is finite and in [0, last + 1e-9] (checked just above; NaN fails the
+        // check), far inside i64's range.
+        // The conversions go through i64, one instruction each way (usize's take several).
+        let i = unsafe { s.max(0.0).to_int_unchecked::<i64>() }.min(t.len() as i64 - 1);
         let f = s - i as f64;
-        let slope = (t[i + 1] - t[i]) / self.dx;
-        Some((t[i] + f * (t[i + 1] - t[i]), slope))
+        let g = t[i as usize];
+        Some((g.r + f * g.rise, g.slope))
     }
 }
 
@@ -106,6 +161,38 @@ mod tests {
         assert!(p.sample(0, 2.01).is_none());
         assert!(p.sample(0, 0.99).is_none());
         assert_eq!(p.extent(), (1.0, 2.0));
+    }
+
+    /// Sampling reads the intervals formed once; its values are the direct interpolation's
+    /// r_i + (s − i)(r_{i+1} − r_i) and slope (r_{i+1} − r_i)/dx bit for bit, across the whole track,
+    /// at its ends and within the 1e-9 tolerance beyond them.
+    #[test]
+    fn samples_equal_the_direct_interpolation_bit_for_bit() {
+        let mut next = crate::test_util::uniform(3);
+        let (x0, dx) = (-1.3, 0.05);
+        let t: Vec<f64> = (0..400).map(|_| 1e-2 * next()).collect();
+        let p =
+            RoughnessProfile::new(x0, dx, vec![t.clone(), t.iter().map(|v| -v).collect()]).unwrap();
+        let (start, end) = p.extent();
+        let mut xs: Vec<f64> = (0..5000)
+            .map(|_| start + (end - start) * (next() + 0.5))
+            .collect();
+        xs.extend([start, end, start - 1e-12, end + 1e-12, start + 0.5 * dx]);
+        for &x in &xs {
+            let s = (x - x0) / dx;
+            let i = (s.max(0.0).floor() as usize).min(t.len() - 2);
+            let f = s - i as f64;
+            let want = (t[i] + f * (t[i + 1] - t[i]), (t[i + 1] - t[i]) / dx);
+            let got = p.sample(0, x).unwrap();
+            assert_eq!(
+                (got.0.to_bits(), got.1.to_bits()),
+                (want.0.to_bits(), want.1.to_bits()),
+                "x = {x}"
+            );
+            let other = p.track(1).sample(x).unwrap();
+            assert_eq!(other.1.to_bits(), (-want.1).to_bits(), "x = {x}");
+        }
+        assert!(p.sample(0, start - 1e-6).is_none() && p.sample(1, end + 1e-6).is_none());
     }
 
     #[test]

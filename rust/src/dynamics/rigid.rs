@@ -7,11 +7,12 @@
 //! on the state), then the steps, each one product q₁ = [P | S]·[q; q̇; q̈; f], Newmark's update, the
 //! divergence check and the records, in a kernel compiled for the step matrix's padded size (no bounds
 //! checks, AVX2 where the CPU has it). The arithmetic is the general loop's, in the same order: the
-//! results are bit for bit those of [`VehicleStepper::step_displacement`] and [`advance`].
+//! results are bit for bit those of [`VehicleStepper::step_displacement`] and
+//! [`advance`](crate::dynamics::newmark::advance).
 
 use std::sync::atomic::Ordering;
 
-use crate::dynamics::newmark::{advance, Newmark};
+use crate::dynamics::newmark::{advance_all, Newmark};
 use crate::dynamics::pass::{diverged, off_profile, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::vehicle::VehicleStepper;
@@ -177,12 +178,17 @@ pub(super) fn road_input(
     mut xr: Option<(&mut [f64], &mut [f64])>,
 ) {
     let nc = st.nc;
-    for (s, fr) in fs.chunks_exact_mut(nc).enumerate() {
-        let t = (first + s) as f64 * dt;
-        for j in 0..nc {
-            let xc = path.x0 + path.speed * t + path.dir * path.cx[j];
-            let (r, slope) = profile.sample(path.track[j], xc).unwrap_or((0.0, 0.0));
-            fr[j] = st.k[j] * r + st.c[j] * (slope * path.speed);
+    // Contact by contact (its track, spring, damper and offset looked up once); each value is the
+    // expression above, so the order of the loops changes no bit.
+    for j in 0..nc {
+        let track = profile.track(path.track[j]);
+        let (k, c, offset) = (st.k[j], st.c[j], path.dir * path.cx[j]);
+        for (s, fr) in fs.chunks_exact_mut(nc).enumerate() {
+            // Through i64: one conversion instruction (the value is the same, far below 2^53).
+            let t = (first + s) as i64 as f64 * dt;
+            let xc = path.x0 + path.speed * t + offset;
+            let (r, slope) = track.sample(xc).unwrap_or((0.0, 0.0));
+            fr[j] = k * r + c * (slope * path.speed);
             if let Some((xs, rs)) = xr.as_mut() {
                 xs[s * nc + j] = xc;
                 rs[s * nc + j] = r;
@@ -274,20 +280,11 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
         let (q, rest) = x.split_at_mut(n);
         let (v, rest) = rest.split_at_mut(n);
         let (acc, f) = rest.split_at_mut(n);
-        let mut ok = true;
-        let dofs = q
-            .iter_mut()
-            .zip(v.iter_mut())
-            .zip(acc.iter_mut())
-            .zip(&q1[..n])
-            .zip(qo.iter_mut().zip(vo.iter_mut()).zip(ao.iter_mut()));
-        for ((((q, v), acc), &q1), ((qo, vo), ao)) in dofs {
-            let (v1, a1) = advance(a, q1, *q, *v, *acc);
-            (*q, *v, *acc) = (q1, v1, a1);
-            (*qo, *vo, *ao) = (q1, v1, a1);
-            // NaN fails both comparisons.
-            ok &= q1.abs() <= limit && q1.abs() < f64::INFINITY && v1.abs() < f64::INFINITY;
-        }
+        advance_all(a, &q1[..n], q, v, acc, (qo, vo, ao));
+        // NaN fails every comparison; no short-circuit, so that the check compiles to SIMD.
+        let ok = q.iter().zip(v.iter()).fold(true, |ok, (&q1, &v1)| {
+            ok & (q1.abs() <= limit) & (q1.abs() < f64::INFINITY) & (v1.abs() < f64::INFINITY)
+        });
         if !ok {
             return Some(s);
         }

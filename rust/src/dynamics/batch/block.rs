@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use super::{BatchOutput, Record};
 use crate::dynamics::history::HistoryBuffer;
-use crate::dynamics::newmark::{advance, Newmark};
+use crate::dynamics::newmark::{advance_lanes, Newmark};
 use crate::dynamics::output::VehicleOutput;
 use crate::dynamics::pass::{diverged, new_lives, start_at_rest, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
@@ -275,27 +275,7 @@ fn step_lanes(
             }
             step_product(n, ld, ps, &x, &mut q1);
             // Newmark's update of every DOF of every lane, and which lanes left the bounds.
-            let mut bad = [false; L];
-            {
-                let (qs, rest) = x.split_at_mut(n * L);
-                let (vs, rest) = rest.split_at_mut(n * L);
-                let accs = &mut rest[..n * L];
-                let dofs = qs
-                    .chunks_exact_mut(L)
-                    .zip(vs.chunks_exact_mut(L))
-                    .zip(accs.chunks_exact_mut(L))
-                    .zip(q1.chunks_exact(L));
-                for (((q, v), acc), q1) in dofs {
-                    for w in 0..L {
-                        let (v1, acc1) = advance(&a, q1[w], q[w], v[w], acc[w]);
-                        (q[w], v[w], acc[w]) = (q1[w], v1, acc1);
-                        // NaN fails both comparisons.
-                        bad[w] |= !(q1[w].abs() <= limit
-                            && q1[w].abs() < f64::INFINITY
-                            && v1.abs() < f64::INFINITY);
-                    }
-                }
-            }
+            let bad = update_lanes(n, &a, limit, &mut x, &q1);
             for (w, r) in rows.iter_mut().enumerate() {
                 let Some(r) = r.as_mut().filter(|_| active[w]) else {
                     continue;
@@ -323,6 +303,39 @@ fn step_lanes(
             lane.diverged = fault;
         }
     }
+}
+
+/// Newmark's update of every DOF of every lane of the block's state x from the step's q₁
+/// ([`advance`](crate::dynamics::newmark::advance),
+/// lane by lane the single run's arithmetic), and which lanes left the bounds (|q₁| ≤ limit, q₁ and q̇₁
+/// finite). Written on fixed-size rows with the checks as non-short-circuit masks, so that it compiles
+/// to SIMD across the lanes.
+#[inline(always)]
+fn update_lanes(n: usize, a: &[f64; 8], limit: f64, x: &mut [f64], q1: &[f64]) -> [bool; LANES] {
+    const L: usize = LANES;
+    let mut bad = [false; L];
+    let (qs, rest) = x.split_at_mut(n * L);
+    let (vs, rest) = rest.split_at_mut(n * L);
+    let accs = &mut rest[..n * L];
+    let dofs = qs
+        .chunks_exact_mut(L)
+        .zip(vs.chunks_exact_mut(L))
+        .zip(accs.chunks_exact_mut(L))
+        .zip(q1.chunks_exact(L));
+    for (((q, v), acc), q1) in dofs {
+        let q: &mut [f64; L] = q.try_into().expect("rows of LANES values");
+        let v: &mut [f64; L] = v.try_into().expect("rows of LANES values");
+        let acc: &mut [f64; L] = acc.try_into().expect("rows of LANES values");
+        let q1: &[f64; L] = q1.try_into().expect("rows of LANES values");
+        advance_lanes(a, q1, q, v, acc);
+        for w in 0..L {
+            // NaN fails every comparison.
+            let ok =
+                (q[w].abs() <= limit) & (q[w].abs() < f64::INFINITY) & (v[w].abs() < f64::INFINITY);
+            bad[w] |= !ok;
+        }
+    }
+    bad
 }
 
 /// Record row `s` of a lane's stretch from the block's state x (rows of LANES values; the lane's run
