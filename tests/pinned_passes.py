@@ -1,10 +1,12 @@
 """The passes whose results tests/test_pinned_passes.py pins (values recorded before a refactoring of
 the core, in tests/data/pinned_passes.json). ``python tests/pinned_passes.py`` records them again — only
-when a change is *meant* to change the results."""
+when a change is *meant* to change the results; ``python tests/pinned_passes.py NAME ...`` records only
+the named passes and keeps the others."""
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +72,12 @@ def values(result: hbr.Result) -> dict[str, object]:
 
 
 if __name__ == "__main__":
+    names = sys.argv[1:] or list(cases())
+    unknown = sorted(set(names) - set(cases()))
+    if unknown:
+        raise SystemExit(f"unknown pinned passes {unknown}; they are {list(cases())}")
     DATA.parent.mkdir(exist_ok=True)
-    DATA.write_text(json.dumps({name: values(run(name)) for name in cases()}, indent=1))
-    print(f"wrote {DATA}")
+    kept = json.loads(DATA.read_text()) if DATA.exists() else {}
+    kept.update({name: values(run(name)) for name in names})
+    DATA.write_text(json.dumps({name: kept[name] for name in cases() if name in kept}, indent=1))
+    print(f"wrote {', '.join(names)} to {DATA}")

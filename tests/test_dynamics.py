@@ -121,6 +121,64 @@ def test_core_agrees_with_solve_ivp(system):
         assert err < 1e-4, (name, err)
 
 
+def _inverse(a):
+    """Gauss–Jordan inverse with partial pivoting, in ``a``'s dtype (numpy's linalg has no longdouble)."""
+    n = a.shape[0]
+    a, inv = a.copy(), np.eye(n, dtype=a.dtype)
+    for i in range(n):
+        p = i + int(np.argmax(np.abs(a[i:, i])))
+        a[[i, p]], inv[[i, p]] = a[[p, i]], inv[[p, i]]
+        d = a[i, i]
+        a[i] /= d
+        inv[i] /= d
+        for r in range(n):
+            if r != i:
+                inv[r] -= a[r, i] * inv[i]
+                a[r] -= a[r, i] * a[i]
+    return inv
+
+
+@pytest.mark.skipif(np.finfo(np.longdouble).eps > 1e-18, reason="needs an extended-precision longdouble")
+def test_rigid_pass_round_off_against_extended_precision(system):
+    # The same Newmark recurrence (the general loop's three-vector form) in x87 extended precision (64-bit
+    # mantissa, ~2000 x float64's) on the same matrices and road input: what is left is the float64
+    # round-off of the core's pass (the rigid loop's equilibrium-form product included), over 4000 steps.
+    # Measured 5.5e-12 of the displacement scale (9.5e-12 with the general loop's 3n + nc column
+    # product the rigid loop used before); float64 inputs rounded differently (the road input here is
+    # numpy's) account for ~1e-12; a wrong formula or step would be many orders more.
+    v, dx, dt, steps = 10.0, 0.05, 1e-3, 4000
+    prof = hbr.roughness.iso8608("B", length=100.0, dx=dx, seed=1)
+    x0 = -float(np.min(system.contact_x))
+    q_core = run_core(system, prof.z, dx, v, dt, steps, x0=x0)["q"]
+    ld = np.longdouble
+    r_rdot = ground_input(system, prof.z, dx, v, x0)
+    K, C = (m.astype(ld) for m in system.with_tyres())
+    M = system.M.astype(ld)
+    E = np.zeros((system.n, len(system.contact_dof)), dtype=ld)
+    E[system.contact_dof, np.arange(len(system.contact_dof))] = 1
+    k_t, c_t = system.contact_k.astype(ld), system.contact_c.astype(ld)
+    f = [k_t * r.astype(ld) + c_t * rd.astype(ld) for r, rd in (r_rdot(k * dt) for k in range(steps + 1))]
+    dt_, b, g = ld(dt), ld(0.25), ld(0.5)
+    a0, a1, a2 = 1 / (b * dt_**2), g / (b * dt_), 1 / (b * dt_)
+    a3, a4, a5 = 1 / (2 * b) - 1, g / b - 1, dt_ / 2 * (g / b - 2)
+    a6, a7 = dt_ * (1 - g), g * dt_
+    k_hat_inv = _inverse(K + a0 * M + a1 * C)
+    q = np.zeros(system.n, dtype=ld)
+    vel = np.zeros(system.n, dtype=ld)
+    acc = _inverse(M) @ (E @ f[0])
+    ref = [q]
+    for k in range(steps):
+        rhs = E @ f[k + 1] + M @ (a0 * q + a2 * vel + a3 * acc) + C @ (a1 * q + a4 * vel + a5 * acc)
+        q1 = k_hat_inv @ rhs
+        acc1 = a0 * (q1 - q) - a2 * vel - a3 * acc
+        vel = vel + a6 * acc + a7 * acc1
+        q, acc = q1, acc1
+        ref.append(q)
+    ref = np.array(ref)
+    err = float(np.max(np.abs(q_core - ref)) / np.max(np.abs(ref)))
+    assert err < 3e-11, err
+
+
 def test_core_rejects_nan_profile_and_bad_newmark(system):
     tracks = np.zeros((2, 100))
     tracks[0, 50] = np.nan

@@ -2,7 +2,8 @@
 //!
 //! Each run is a single-vehicle pass on a rigid road with its own roughness profile, start, speed,
 //! initial state and number of steps. Without loss of contact a run's step is one product
-//! q₁ = [P | S]·[q; q̇; q̈; f] with the same [P | S] for every run ([`rigid`](super::rigid)), so runs
+//! q₁ = [A | B | S₀ | S]·[q; q̇; f₀; f₁] with the same matrix for every run ([`rigid`](super::rigid)),
+//! so runs
 //! go in lockstep blocks of [`LANES`]: one step of a block is a small matrix–matrix product with the
 //! runs along the contiguous (SIMD) axis. Every lane sums in the order and with the roundings of the
 //! single-run product, and the rest of the step (road input, Newmark update, divergence check, records)

@@ -4,11 +4,16 @@
 //!
 //! The loop goes in chunks of [`CHUNK`] steps: first the road under the contacts for the whole chunk
 //! (positions, roughness and the road input f, written straight into the histories: they do not depend
-//! on the state), then the steps, each one product q₁ = [P | S]·[q; q̇; q̈; f], Newmark's update, the
-//! divergence check and the records, in a kernel compiled for the step matrix's padded size (no bounds
-//! checks, AVX2 where the CPU has it). The arithmetic is the general loop's, in the same order: the
-//! results are bit for bit those of [`VehicleStepper::step_displacement`] and
-//! [`advance`](crate::dynamics::newmark::advance).
+//! on the state), then the steps, each one product, Newmark's update, the divergence check and the
+//! records, in a kernel compiled for the step matrix's padded size (no bounds checks, AVX2 where the CPU
+//! has it).
+//!
+//! The product is the step in equilibrium form ([`VehicleStepper::equilibrium_step`]):
+//! q₁ = [A | B | S₀ | S]·[q; q̇; f₀; f₁]. Without loss of contact on a rigid road every step starts in
+//! equilibrium, M q̈₀ = E f₀ − C q̇₀ − K q₀ (f₀ the previous step's road input), so the general loop's
+//! P·q̈₀ folds into the q, q̇ and f₀ columns: 2n + 2nc columns instead of 3n + nc (34 instead of 43 for
+//! the bus with three passengers), the same step up to round-off (tested against the general loop).
+//! Newmark's update is [`advance`](crate::dynamics::newmark::advance)'s arithmetic (its SIMD form).
 
 use std::sync::atomic::Ordering;
 
@@ -79,10 +84,30 @@ pub(super) fn rigid_run(
     let n_steps = opts.n_steps;
     let dt = nm.dt;
     let a = nm.constants();
-    let m3 = 3 * n;
-    // x = [q; q̇; q̈; f]: the state and this step's road input, the operand of the step product.
-    let mut x = vec![0.0; m3 + nc];
-    x[..m3].copy_from_slice(&live.state);
+    let m2 = 2 * n;
+    let path = ContactPath {
+        x0: live.x0,
+        speed: live.speed,
+        dir: live.dir,
+        cx: &live.cx,
+        track: &live.track,
+    };
+    // x = [q; q̇; f₀; f₁]: the state, the road input it is in equilibrium with and this step's, the
+    // operand of the step product in equilibrium form; q̈ apart (Newmark's update needs it, the
+    // product does not).
+    let mut x = vec![0.0; m2 + 2 * nc];
+    x[..m2].copy_from_slice(&live.state[..m2]);
+    let mut acc = live.state[m2..].to_vec();
+    // f₀ of step 1: the road input at t = 0 (the one the start's q̈ solved equilibrium with).
+    road_input(
+        &path,
+        &live.stepper,
+        profile,
+        dt,
+        0,
+        &mut x[m2..m2 + nc],
+        None,
+    );
     // A rigid road does not deflect (the histories are not zeroed: `VehicleOutput::for_overwrite`).
     live.out.histories_mut().road_deflection[nc..].fill(0.0);
     let mut first = 1;
@@ -106,13 +131,7 @@ pub(super) fn rigid_run(
         let out = live.out.histories_mut();
         // The road input goes into the contact forces' slots; the steps replace it by the forces.
         road_input(
-            &ContactPath {
-                x0: live.x0,
-                speed: live.speed,
-                dir: live.dir,
-                cx: &live.cx,
-                track: &live.track,
-            },
+            &path,
             &live.stepper,
             profile,
             dt,
@@ -134,6 +153,7 @@ pub(super) fn rigid_run(
             a: &a,
             limit,
             x: &mut x,
+            acc: &mut acc,
             rows,
         });
         if let Some(k) = k {
@@ -150,7 +170,8 @@ pub(super) fn rigid_run(
         }
         first = last + 1;
     }
-    live.state.copy_from_slice(&x[..m3]);
+    live.state[..m2].copy_from_slice(&x[..m2]);
+    live.state[m2..].copy_from_slice(&acc);
     Ok(None)
 }
 
@@ -207,22 +228,24 @@ struct StepRows<'a> {
 }
 
 /// What [`steps`] works on: the vehicle's stepper, Newmark's constants, the divergence limit (m or rad),
-/// the state x = [q; q̇; q̈; ·] (updated in place) and the history rows of the steps to take.
+/// the state x = [q; q̇; f₀; ·] and q̈ (updated in place) and the history rows of the steps to take.
 struct Steps<'a> {
     st: &'a VehicleStepper,
     a: &'a [f64; 8],
     limit: f64,
     x: &'a mut [f64],
+    acc: &'a mut [f64],
     rows: StepRows<'a>,
 }
 
-/// Take the steps of `k.rows` from the state `k.x`: each step one product q₁ = [P | S]·[q; q̇; q̈; f],
-/// Newmark's update of every DOF, the divergence check (|q| ≤ limit, q and q̇ finite) and the records.
-/// Returns the index of the row that diverged (its state left in x).
+/// Take the steps of `k.rows` from the state `k.x`: each step one product q₁ = [A | B | S₀ | S]·
+/// [q; q̇; f₀; f₁] ([`VehicleStepper::equilibrium_step`]), Newmark's update of every DOF, the divergence
+/// check (|q| ≤ limit, q and q̇ finite), the records, and f₀ ← f₁. Returns the index of the row that
+/// diverged (its state left in x).
 fn steps(k: Steps) -> Option<usize> {
     macro_rules! fixed {
         ($($ld:literal)*) => {
-            match k.st.step_matrix().0 {
+            match k.st.equilibrium_step_matrix().0 {
                 $($ld => return steps_fixed::<$ld>(k),)*
                 _ => {}
             }
@@ -251,7 +274,7 @@ unsafe fn steps_avx2<const LD: usize>(k: Steps) -> Option<usize> {
 }
 
 /// [`steps`] for a step matrix of leading dimension LD (0: any, through
-/// [`VehicleStepper::step_displacement`]).
+/// [`VehicleStepper::equilibrium_step`]).
 #[inline(always)]
 fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
     let Steps {
@@ -259,10 +282,11 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
         a,
         limit,
         x,
+        acc,
         rows,
     } = k;
     let (n, nc) = (st.n, st.nc);
-    let (ld, ps) = st.step_matrix();
+    let (ld, pe) = st.equilibrium_step_matrix();
     let mut q1 = vec![0.0; ld];
     let per_step = rows
         .q
@@ -271,15 +295,14 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
         .zip(rows.a.chunks_exact_mut(n))
         .zip(rows.force.chunks_exact_mut(nc));
     for (s, (((qo, vo), ao), po)) in per_step.enumerate() {
-        x[3 * n..].copy_from_slice(po);
+        x[2 * n + nc..].copy_from_slice(po);
         if LD == 0 {
-            st.step_displacement(x, &mut q1);
+            st.equilibrium_step(x, &mut q1);
         } else {
-            product::<LD>(ps, x, &mut q1);
+            product::<LD>(pe, x, &mut q1);
         }
         let (q, rest) = x.split_at_mut(n);
-        let (v, rest) = rest.split_at_mut(n);
-        let (acc, f) = rest.split_at_mut(n);
+        let (v, f) = rest.split_at_mut(n);
         advance_all(a, &q1[..n], q, v, acc, (qo, vo, ao));
         // NaN fails every comparison; no short-circuit, so that the check compiles to SIMD.
         let ok = q.iter().zip(v.iter()).fold(true, |ok, (&q1, &v1)| {
@@ -288,16 +311,19 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
         if !ok {
             return Some(s);
         }
+        let (f0, f1) = f.split_at_mut(nc);
         for (j, p) in po.iter_mut().enumerate() {
-            *p = st.tyre_force(j, f[j], q, v);
+            *p = st.tyre_force(j, f1[j], q, v);
         }
+        // The new state is in equilibrium with this step's input.
+        f0.copy_from_slice(f1);
     }
     None
 }
 
-/// q₁ = [P | S]·x for a column-major `ps` of leading dimension LD (zero rows below n): summed column
-/// by column from 0 with a separate multiply and add (no FMA contraction), then added to 0 — the order
-/// and roundings of [`VehicleStepper::step_displacement`], so the two agree bit for bit. The sums of
+/// q₁ = [A | B | S₀ | S]·x for a column-major `ps` of leading dimension LD (zero rows below n): summed
+/// column by column from 0 with a separate multiply and add (no FMA contraction), then added to 0 — the
+/// order and roundings of [`VehicleStepper::equilibrium_step`], so the two agree bit for bit. The sums of
 /// the rows are SIMD lanes: the product runs at the multiply-add throughput (one running sum per row
 /// is not the limit: splitting it in three measured slower).
 #[inline(always)]
@@ -400,7 +426,8 @@ mod tests {
             let nc = st.nc;
             let steps_n = 300;
             let f: Vec<f64> = (0..steps_n * nc).map(|_| 50.0 * next()).collect();
-            let x0: Vec<f64> = (0..3 * n + nc).map(|_| 1e-3 * next()).collect();
+            let x0: Vec<f64> = (0..2 * n + 2 * nc).map(|_| 1e-3 * next()).collect();
+            let acc0: Vec<f64> = (0..n).map(|_| next()).collect();
             let run = |generic: bool, limit: f64| {
                 let (mut q, mut v, mut a) = (
                     vec![0.0; steps_n * n],
@@ -408,7 +435,7 @@ mod tests {
                     vec![0.0; steps_n * n],
                 );
                 let mut force = f.clone();
-                let mut x = x0.clone();
+                let (mut x, mut acc) = (x0.clone(), acc0.clone());
                 let rows = StepRows {
                     q: &mut q,
                     v: &mut v,
@@ -421,6 +448,7 @@ mod tests {
                     a: &consts,
                     limit,
                     x: &mut x,
+                    acc: &mut acc,
                     rows,
                 };
                 let bad = if generic {
@@ -429,7 +457,15 @@ mod tests {
                     steps(k)
                 };
                 let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                (bad, bits(&q), bits(&v), bits(&a), bits(&force), bits(&x))
+                (
+                    bad,
+                    bits(&q),
+                    bits(&v),
+                    bits(&a),
+                    bits(&force),
+                    bits(&x),
+                    bits(&acc),
+                )
             };
             let (fixed, generic) = (run(false, 1e3), run(true, 1e3));
             assert!(fixed.0.is_none());

@@ -117,6 +117,9 @@ pub struct VehicleStepper {
     ld: usize,
     /// [P | S]: n × (3n + nc), column-major, padded to `ld` rows (P's 3n columns, then S's nc).
     ps: Vec<f64>,
+    /// The step in equilibrium form [A | B | S₀ | S]: n × (2n + 2nc), column-major, padded to `ld`
+    /// rows ([`equilibrium_step`](Self::equilibrium_step)).
+    pe: Vec<f64>,
     /// Per-contact (DOF, k, c, static force).
     pub dof: Vec<usize>,
     pub k: Vec<f64>,
@@ -164,6 +167,20 @@ impl VehicleStepper {
             e[(ct.dof, j)] = 1.0;
         }
         let s_mat = k_hat_lu.solve(&e).expect("LU solved above");
+        // The equilibrium form: M q̈₀ = E f₀ − C q̇₀ − K q₀ holds at the start of every step, so P's q̈
+        // columns fold into the others: with H = a3M + a5C, A = K̂⁻¹[(a0M + a1C) − H M⁻¹K],
+        // B = K̂⁻¹[(a2M + a4C) − H M⁻¹C] and S₀ = K̂⁻¹ H M⁻¹E (2n + 2nc columns instead of 3n + nc).
+        let h = &blocks[2];
+        let folded = [
+            &blocks[0] - h * m_chol.solve(&k_t),
+            &blocks[1] - h * m_chol.solve(&c_t),
+            h * m_chol.solve(&e),
+        ];
+        let mut rhs_e = DMatrix::<f64>::zeros(n, 2 * n + nc);
+        rhs_e.view_mut((0, 0), (n, n)).copy_from(&folded[0]);
+        rhs_e.view_mut((0, n), (n, n)).copy_from(&folded[1]);
+        rhs_e.view_mut((0, 2 * n), (n, nc)).copy_from(&folded[2]);
+        let pe_mat = k_hat_lu.solve(&rhs_e).expect("LU solved above");
         let mut a_q = vec![0.0; nc * nc];
         for i in 0..nc {
             for j in 0..nc {
@@ -185,6 +202,7 @@ impl VehicleStepper {
             nc,
             ld,
             ps: [padded(&p_mat), padded(&s_mat)].concat(),
+            pe: [padded(&pe_mat), padded(&s_mat)].concat(),
             dof: model.contacts.iter().map(|c| c.dof).collect(),
             k: model.contacts.iter().map(|c| c.k).collect(),
             c: model.contacts.iter().map(|c| c.c).collect(),
@@ -222,6 +240,23 @@ impl VehicleStepper {
     /// leading dimension (n rounded up to a multiple of 4, zero rows below n) and its values.
     pub fn step_matrix(&self) -> (usize, &[f64]) {
         (self.ld, &self.ps)
+    }
+
+    /// The step matrix in equilibrium form [A | B | S₀ | S] of [`equilibrium_step`](Self::equilibrium_step),
+    /// laid out as [`step_matrix`](Self::step_matrix).
+    pub fn equilibrium_step_matrix(&self) -> (usize, &[f64]) {
+        (self.ld, &self.pe)
+    }
+
+    /// The whole step's displacement from a state in equilibrium (M q̈ = E f₀ − C q̇ − K q, as every
+    /// step of a pass on a rigid road without loss of contact leaves it): q₁ = [A | B | S₀ | S]·
+    /// [q; q̇; f₀; f₁], f₀ the road input the state is in equilibrium with, f₁ the step's (`x` has
+    /// 2n + 2nc values; written to `out`). Equal to [`step_displacement`](Self::step_displacement) up to
+    /// round-off, with 2n + 2nc columns instead of 3n + nc.
+    #[inline]
+    pub fn equilibrium_step(&self, x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        gemv_acc(self.ld, &self.pe, x, out);
     }
 
     /// Displacement part of the free step: q_free = P·[q; q̇; q̈] (written to `out`).
@@ -326,6 +361,39 @@ mod tests {
         for i in 0..n {
             let reference: f64 = (0..cols).map(|j| a[j * ld + i] * x[j]).sum();
             assert!((fast[i] - reference).abs() < 1e-12);
+        }
+    }
+
+    /// From a state in equilibrium with f₀ (q̈₀ from the equation of motion), the equilibrium form
+    /// [A | B | S₀ | S]·[q; q̇; f₀; f₁] is the general step [P | S]·[q; q̇; q̈; f₁] up to round-off, for
+    /// both Newmark rules (with γ ≠ ½ the damping terms of H = a3M + a5C do not vanish).
+    #[test]
+    fn equilibrium_form_is_the_general_step() {
+        let mut next = crate::test_util::uniform(5);
+        let model = crate::test_util::quarter_car(150.0);
+        for (beta, gamma) in [(0.25, 0.5), (0.3025, 0.6)] {
+            let nm = Newmark::new(1e-3, beta, gamma).unwrap();
+            let st = VehicleStepper::new(&model, &nm, "v").unwrap();
+            let (n, nc) = (st.n, st.nc);
+            for _ in 0..20 {
+                let q: Vec<f64> = (0..n).map(|_| 1e-2 * next()).collect();
+                let v: Vec<f64> = (0..n).map(|_| 0.1 * next()).collect();
+                let (f0, f1): (Vec<f64>, Vec<f64>) =
+                    (0..nc).map(|_| (500.0 * next(), 500.0 * next())).unzip();
+                let acc = st.acceleration(&q, &v, &f0);
+                let general: Vec<f64> = [&q[..], &v, &acc, &f1].concat();
+                let folded: Vec<f64> = [&q[..], &v, &f0, &f1].concat();
+                let (mut want, mut got) = (vec![0.0; n], vec![0.0; n]);
+                st.step_displacement(&general, &mut want);
+                st.equilibrium_step(&folded, &mut got);
+                let scale = want.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+                for (g, w) in got.iter().zip(&want) {
+                    assert!(
+                        (g - w).abs() <= 1e-13 * scale,
+                        "{g} vs {w} (β {beta}, γ {gamma})"
+                    );
+                }
+            }
         }
     }
 }

@@ -1,8 +1,10 @@
 //! A lockstep block of a batch: up to [`LANES`] runs of one vehicle stepped together.
 //!
-//! A block's state is (3n + nc) rows of LANES values, the runs along the contiguous (SIMD) axis; one
-//! step of the block is the small matrix–matrix product q₁ = [P | S]·X over the n rows of the vehicle
-//! (no padding rows: each lane is a run, not a row), Newmark's update of every lane at once, the
+//! A block's state is (2n + 2nc) rows of LANES values ([q; q̇; f₀; f₁]) and q̈'s n rows, the runs along
+//! the contiguous (SIMD) axis; one step of the block is the small matrix–matrix product
+//! q₁ = [A | B | S₀ | S]·X (the step in equilibrium form, [`VehicleStepper::equilibrium_step`]) over
+//! the n rows of the vehicle (no padding rows: each lane is a run, not a row), Newmark's update of
+//! every lane at once, the
 //! divergence check and the records. As in the single run ([`rigid`](super::super::rigid)), the road
 //! input of a stretch of steps ([`SUB`]) is sampled before its steps. Every lane sums in the order and
 //! with the roundings of the single run's product, and the rest of the step is the single run's: each
@@ -22,7 +24,7 @@ use crate::dynamics::road::RigidRoad;
 use crate::dynamics::vehicle::{VehicleRun, VehicleStepper};
 use crate::error::{HbrError, Result};
 
-/// Runs stepped together: a block's state is (3n + nc) rows of LANES values (8 doubles: two AVX2
+/// Runs stepped together: a block's state is (2n + 2nc) rows of LANES values (8 doubles: two AVX2
 /// registers a row; a tile of 4 rows × 8 lanes is 8 accumulators, half the 16 registers).
 pub const LANES: usize = 8;
 
@@ -200,25 +202,38 @@ fn step_lanes(
     const L: usize = LANES;
     let st = block[0].live.stepper.clone();
     let (n, nc) = (st.n, st.nc);
-    let (ld, ps) = st.step_matrix();
-    let m3 = 3 * n;
+    let (ld, pe) = st.equilibrium_step_matrix();
+    let m2 = 2 * n;
     let a = nm.constants();
     let dt = nm.dt;
-    // x: rows [q; q̇; q̈; f] of LANES values each, the operand of the step product.
-    let mut x = vec![0.0; (m3 + nc) * L];
-    for (w, lane) in block.iter().enumerate() {
-        for k in 0..m3 {
-            x[k * L + w] = lane.live.state[k];
-        }
-    }
-    let mut q1 = vec![0.0; n * L];
-    // The road input of the lanes that keep only accelerations: SUB rows of nc per lane.
-    let mut f_sub = vec![0.0; L * SUB * nc];
     let mut active = [false; L];
     let run_to: Vec<usize> = block.iter().map(|l| l.run_to).collect();
     for (w, &r) in run_to.iter().enumerate() {
         active[w] = r >= 1;
     }
+    // x: rows [q; q̇; f₀; f₁] of LANES values each, the operand of the step product in equilibrium
+    // form (as the single run's, [`rigid`](crate::dynamics::rigid)); q̈ in rows of its own.
+    let mut x = vec![0.0; (m2 + 2 * nc) * L];
+    let mut acc = vec![0.0; n * L];
+    let mut f0 = vec![0.0; nc];
+    for (w, lane) in block.iter().enumerate() {
+        if !active[w] {
+            continue;
+        }
+        for k in 0..m2 {
+            x[k * L + w] = lane.live.state[k];
+        }
+        for i in 0..n {
+            acc[i * L + w] = lane.live.state[m2 + i];
+        }
+        lane.initial_input(&st, dt, &mut f0);
+        for (j, &fj) in f0.iter().enumerate() {
+            x[(m2 + j) * L + w] = fj;
+        }
+    }
+    let mut q1 = vec![0.0; n * L];
+    // The road input of the lanes that keep only accelerations: SUB rows of nc per lane.
+    let mut f_sub = vec![0.0; L * SUB * nc];
     let mut faults: Vec<Option<HbrError>> = block.iter().map(|_| None).collect();
     let last = run_to.iter().copied().max().unwrap_or(0);
     let limit = block[0].limit; // one batch, one limit
@@ -269,13 +284,13 @@ fn step_lanes(
             for (w, r) in rows.iter().enumerate() {
                 if let Some(r) = r.as_ref().filter(|_| active[w]) {
                     for (j, &fj) in r.f[s * nc..(s + 1) * nc].iter().enumerate() {
-                        x[(m3 + j) * L + w] = fj;
+                        x[(m2 + nc + j) * L + w] = fj;
                     }
                 }
             }
-            step_product(n, ld, ps, &x, &mut q1);
+            step_product(n, ld, pe, &x, &mut q1);
             // Newmark's update of every DOF of every lane, and which lanes left the bounds.
-            let bad = update_lanes(n, &a, limit, &mut x, &q1);
+            let bad = update_lanes(n, &a, limit, &mut x, &mut acc, &q1);
             for (w, r) in rows.iter_mut().enumerate() {
                 let Some(r) = r.as_mut().filter(|_| active[w]) else {
                     continue;
@@ -285,16 +300,21 @@ fn step_lanes(
                     let v: Vec<f64> = (0..n).map(|i| x[(n + i) * L + w]).collect();
                     faults[w] = Some(diverged(0, step, step as f64 * dt, &q, &v, limit));
                 } else {
-                    record(&st, s, w, &x, r);
+                    record(&st, s, w, &x, &acc, r);
                 }
                 if bad[w] || step == run_to[w] {
                     // Ended: idle on zeros from now on (no NaN or subnormal in the block's product).
                     active[w] = false;
-                    for k in 0..m3 + nc {
+                    for k in 0..m2 + 2 * nc {
                         x[k * L + w] = 0.0;
+                    }
+                    for i in 0..n {
+                        acc[i * L + w] = 0.0;
                     }
                 }
             }
+            // Each state is now in equilibrium with its step's input: f₀ ← f₁.
+            x.copy_within((m2 + nc) * L..(m2 + 2 * nc) * L, m2 * L);
         }
         first = end + 1;
     }
@@ -305,18 +325,24 @@ fn step_lanes(
     }
 }
 
-/// Newmark's update of every DOF of every lane of the block's state x from the step's q₁
-/// ([`advance`](crate::dynamics::newmark::advance),
-/// lane by lane the single run's arithmetic), and which lanes left the bounds (|q₁| ≤ limit, q₁ and q̇₁
-/// finite). Written on fixed-size rows with the checks as non-short-circuit masks, so that it compiles
-/// to SIMD across the lanes.
+/// Newmark's update of every DOF of every lane of the block's state (q and q̇ in x's first rows, q̈ in
+/// `acc`) from the step's q₁ ([`advance`](crate::dynamics::newmark::advance), lane by lane the single
+/// run's arithmetic), and which lanes left the bounds (|q₁| ≤ limit, q₁ and q̇₁ finite). Written on
+/// fixed-size rows with the checks as non-short-circuit masks, so that it compiles to SIMD across the
+/// lanes.
 #[inline(always)]
-fn update_lanes(n: usize, a: &[f64; 8], limit: f64, x: &mut [f64], q1: &[f64]) -> [bool; LANES] {
+fn update_lanes(
+    n: usize,
+    a: &[f64; 8],
+    limit: f64,
+    x: &mut [f64],
+    accs: &mut [f64],
+    q1: &[f64],
+) -> [bool; LANES] {
     const L: usize = LANES;
     let mut bad = [false; L];
     let (qs, rest) = x.split_at_mut(n * L);
-    let (vs, rest) = rest.split_at_mut(n * L);
-    let accs = &mut rest[..n * L];
+    let vs = &mut rest[..n * L];
     let dofs = qs
         .chunks_exact_mut(L)
         .zip(vs.chunks_exact_mut(L))
@@ -342,11 +368,11 @@ fn update_lanes(n: usize, a: &[f64; 8], limit: f64, x: &mut [f64], q1: &[f64]) -
 /// in column `w`): its accelerations and, for a run keeping everything, q, q̇ and the tyre forces from
 /// the road input in their slots.
 #[inline(always)]
-fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], r: &mut LaneRows) {
+fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], acc: &[f64], r: &mut LaneRows) {
     const L: usize = LANES;
     let (n, nc) = (st.n, st.nc);
     for (i, ai) in r.a[s * n..(s + 1) * n].iter_mut().enumerate() {
-        *ai = x[(2 * n + i) * L + w];
+        *ai = acc[i * L + w];
     }
     if let (Some(q), Some(v)) = (r.q.as_deref_mut(), r.v.as_deref_mut()) {
         let (q, v) = (&mut q[s * n..(s + 1) * n], &mut v[s * n..(s + 1) * n]);
@@ -361,6 +387,19 @@ fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], r: &mut LaneRows) 
 }
 
 impl Lane<'_> {
+    /// The road input at t = 0 (nc values, N): the one the run's initial q̈ is in equilibrium with.
+    fn initial_input(&self, st: &VehicleStepper, dt: f64, f0: &mut [f64]) {
+        let live = &self.live;
+        let path = ContactPath {
+            x0: live.x0,
+            speed: live.speed,
+            dir: live.dir,
+            cx: &live.cx,
+            track: &live.track,
+        };
+        road_input(&path, st, self.profile, dt, 0, f0, None);
+    }
+
     /// Sample the road of steps `first..=end` (up to the run's last step): a run keeping everything
     /// writes positions and roughness into its histories and f into its contact forces' slots (as the
     /// single run does), one keeping accelerations writes f into `f_sub` (SUB rows of nc).
@@ -401,11 +440,10 @@ impl Lane<'_> {
     }
 }
 
-/// q₁ = [P | S]·X for a block: `ps` column-major with leading dimension `ld`, `x` (3n + nc) rows of
-/// LANES values, `q1` n rows of LANES values. Each lane is summed column by column with a separate
-/// multiply and add, from 0, then added to 0 — the single run's product ([`VehicleStepper::
-/// step_displacement`](crate::dynamics::vehicle::VehicleStepper::step_displacement)), so a lane equals
-/// its single pass bit for bit. Only the n rows of the vehicle are computed (tiles of 4 rows, then the
+/// q₁ = [A | B | S₀ | S]·X for a block: `ps` column-major with leading dimension `ld`, `x` (2n + 2nc)
+/// rows of LANES values, `q1` n rows of LANES values. Each lane is summed column by column with a
+/// separate multiply and add, from 0, then added to 0 — the single run's product
+/// ([`VehicleStepper::equilibrium_step`]), so a lane equals its single pass bit for bit. Only the n rows of the vehicle are computed (tiles of 4 rows, then the
 /// 1–3 left).
 #[inline(always)]
 fn step_product(n: usize, ld: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
