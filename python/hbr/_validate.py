@@ -189,10 +189,14 @@ def finite_array(
 
 
 def all_finite(arr: np.ndarray) -> bool:
-    """Whether every element of the real float array ``arr`` is finite, from its extremes (NaN propagates
-    through min and max, an infinity is one of them): two reductions and no temporary array, where
-    ``np.all(np.isfinite(arr))`` writes a boolean array first (a hot check: every history of a pass)."""
-    return arr.size == 0 or (math.isfinite(arr.min()) and math.isfinite(arr.max()))
+    """Whether every element of the real float array ``arr`` is finite, from its sum: NaN and ±inf make
+    any sum non-finite, so a finite sum proves every element finite in one reduction and no temporary
+    array (``np.all(np.isfinite(arr))`` writes a boolean array first; min and max are two passes, half
+    as fast measured). Only a sum that overflowed from finite elements is settled by the extremes (an
+    infinity is one of them, NaN propagates through both). A hot check: every history of a pass."""
+    if arr.size == 0 or math.isfinite(np.add.reduce(arr, axis=None)):
+        return True
+    return math.isfinite(arr.min()) and math.isfinite(arr.max())
 
 
 def label(name: str, value: object) -> str:

@@ -16,15 +16,21 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray):
     """Per passenger: seat-surface accelerations (vertical m/s², roll and pitch rad/s²), the human body's
     (its centre of mass and the two upper masses, m/s²) and the seat position in the body frame (m)."""
     seats, humans, positions = {}, {}, {}
-    # Each column read out of the (steps, DOF) array once (a strided gather); every passenger gets its
-    # own (contiguous) copy of the bus's roll and pitch.
-    cols: dict[int, np.ndarray] = {}
+    # The columns the passengers need read out of the (steps, DOF) array in one gather and transpose
+    # (one pass over it, where a strided copy per column passes over it once a column: 2x the time
+    # measured for the bus with three passengers); every passenger gets its own (contiguous) copy of the
+    # bus's roll and pitch.
+    if not system.passengers:
+        return seats, humans, positions
+    need = sorted({1, 2} | {i for (_, _, i1, i2) in system.passengers.values() for i in (i1, i2)})
+    rows = dict(zip(need, np.ascontiguousarray(a[:, need].T), strict=True))
+    used: set[int] = set()
 
     def col(j: int) -> np.ndarray:
-        if j not in cols:
-            cols[j] = a[:, j].copy()
-            return cols[j]
-        return cols[j].copy()
+        if j not in used:
+            used.add(j)
+            return rows[j]
+        return rows[j].copy()
 
     for name, (seat, person, i1, i2) in system.passengers.items():
         row = system.seat_rows[name]
