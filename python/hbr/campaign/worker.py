@@ -1,11 +1,11 @@
 """What a worker does with a chunk of runs: simulate the runs, turn their comfort metrics into rows,
 and (:func:`write_chunk`) store them itself, so that the parent process only counts chunks.
 
-The bus's rigid-road runs of a chunk (no traffic stream, no loss of contact) go through the lockstep
-many-run path :func:`hbr.simulation.simulate_batch`, :data:`BATCH` at a time: each of its results is
-``simulate``'s for that run bit for bit, and the bus's checks are done once per batch. The other runs,
-and a run the batch reports failed (so that its error row is the single run's), are simulated one by
-one.
+Each run is simulated on its own (:func:`hbr.simulate`). The lockstep many-run path
+(:func:`hbr.simulation.simulate_batch`) is not used: a campaign keeps every history of a run (its
+metrics need the tyre forces and the passengers' signals), and recording whole histories lane by lane
+made a block of 8 slower than 8 single passes since the single pass was vectorised (2026-12-24: 44 against
+53 runs/s for one worker, alternated three times).
 
 Every engine (in-process, process pool, Dask) calls :func:`run_chunk`, so a run's rows depend on the
 run number and the spec only. A run that raises becomes one row with its ``error``; the chunk goes on.
@@ -24,12 +24,7 @@ import pyarrow as pa
 
 from hbr.campaign.spec import Campaign
 
-__all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS", "BATCH"]
-
-#: Rigid-road runs simulated together: one lockstep block of the core (hbr._core simulate_batch's 8
-#: lanes). Their whole histories (~5.6 MB a run of the paper's pass) are written at once; 8 measured
-#: faster than 16 (CPU time per run, shared machine), whose 90 MB no longer stay in the caches.
-BATCH = 8
+__all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS"]
 
 #: Scenario fields that define a built road (two runs with equal values share one).
 ROAD_FIELDS = ("road_model", "mesh", "element", "friction", "lane", "pavement_points")
@@ -161,32 +156,6 @@ def _pass_rows(campaign, run, params, passes, per_vehicle, history_dir) -> list[
     return rows
 
 
-def _batched_results(campaign: Campaign, runs: list[int]) -> dict[int, tuple[dict, object]]:
-    """{run: (sampled values, Result)} of the bus's rigid-road runs of ``runs`` that succeed, through
-    :func:`hbr.simulation.simulate_batch` (:data:`BATCH` runs a call); the other runs are left out."""
-    from hbr.simulation import simulate_batch
-
-    if campaign.traffic is not None:
-        return {}
-    plans = []
-    for run in runs:
-        try:
-            plan = campaign.plan(run)
-        except Exception:  # the single run reports it
-            continue
-        sc = plan.scenario
-        if sc.road_model == "rigid" and not sc.contact_loss:
-            plans.append(plan)
-    out: dict[int, tuple[dict, object]] = {}
-    for b in range(0, len(plans), BATCH):
-        part = plans[b : b + BATCH]
-        got = simulate_batch([p.scenario for p in part], systems=[bus_system(p.scenario) for p in part])
-        for plan, res in zip(part, got, strict=True):
-            if not isinstance(res, Exception):
-                out[plan.run] = (dict(plan.params), res)
-    return out
-
-
 def run_chunk(campaign: Campaign, runs: list[int], history_dir: str | None = None) -> pa.Table:
     """The rows of ``runs`` as one table; a failed run is one row with ``error`` set. BLAS runs on one
     thread here: a multi-threaded BLAS sums in an order that depends on its thread count, and a run's
@@ -198,15 +167,10 @@ def run_chunk(campaign: Campaign, runs: list[int], history_dir: str | None = Non
 
 
 def _rows(campaign: Campaign, runs: list[int], history_dir: str | None) -> list[dict[str, object]]:
-    batched = _batched_results(campaign, runs)
     rows: list[dict[str, object]] = []
     for run in runs:
         try:
-            if run in batched:
-                params, result = batched.pop(run)
-                rows.extend(_pass_rows(campaign, run, params, [(0, "bus", result)], [{}], history_dir))
-            else:
-                rows.extend(run_rows(campaign, run, history_dir))
+            rows.extend(run_rows(campaign, run, history_dir))
         except Exception as exc:  # a failed run is recorded and the campaign goes on
             last = traceback.extract_tb(exc.__traceback__)[-1:] or [None]
             where = f" (at {last[0].filename}:{last[0].lineno})" if last[0] is not None else ""
