@@ -130,20 +130,36 @@ impl Track<'_> {
     /// Elevation (m) and slope dr/dx (-) at `x`; None when x is outside the track.
     #[inline(always)]
     pub fn sample(&self, x: f64) -> Option<(f64, f64)> {
+        let u = self.coordinate(x);
+        self.covers(u).then(|| self.sample_at(u))
+    }
+
+    /// The coordinate u = (x − x0)/dx of `x` along the track (sample spacings from its start).
+    #[inline(always)]
+    pub fn coordinate(&self, x: f64) -> f64 {
+        (x - self.x0) / self.dx
+    }
+
+    /// Whether coordinate `u` is on the track (within 1e-9 of a spacing beyond its ends; NaN is not).
+    #[inline(always)]
+    pub fn covers(&self, u: f64) -> bool {
+        u >= -1e-9 && u <= self.intervals.len() as f64 + 1e-9
+    }
+
+    /// Elevation (m) and slope (-) at a coordinate `u` on the track ([`covers`](Self::covers)).
+    #[inline(always)]
+    pub fn sample_at(&self, u: f64) -> (f64, f64) {
         let t = self.intervals;
-        let s = (x - self.x0) / self.dx;
-        let last = t.len() as f64;
-        if !(s >= -1e-9 && s <= last + 1e-9) {
-            return None;
-        }
-        // Interval index; the end point belongs to the last interval. Truncation = floor for s >= 0.
-        // SAFETY: s.max(0.0) is finite and in [0, last + 1e-9] (checked just above; NaN fails the
-        // check), far inside i64's range.
+        debug_assert!(self.covers(u));
+        // Interval index; the end point belongs to the last interval. Truncation = floor for u >= 0.
         // The conversions go through i64, one instruction each way (usize's take several).
-        let i = unsafe { s.max(0.0).to_int_unchecked::<i64>() }.min(t.len() as i64 - 1);
-        let f = s - i as f64;
+        // SAFETY: for any u the value converted is in [0, len] (f64::max gives 0 for NaN), far inside
+        // i64's range. The clamp to len changes no index of a covered u (the last interval's either way).
+        let i = unsafe { u.max(0.0).min(t.len() as f64).to_int_unchecked::<i64>() }
+            .min(t.len() as i64 - 1);
+        let f = u - i as f64;
         let g = t[i as usize];
-        Some((g.r + f * g.rise, g.slope))
+        (g.r + f * g.rise, g.slope)
     }
 }
 

@@ -184,6 +184,21 @@ pub(super) struct ContactPath<'a> {
     pub(super) track: &'a [usize],
 }
 
+/// Steps of a block of [`road_input`]: their positions and track coordinates are formed first, in
+/// loops the compiler vectorises (the division four at a time under AVX2), then sampled.
+const ROAD_BLOCK: usize = 64;
+
+/// 0, 1, 2, … as f64: a step's index is a block's first plus one of these, exactly (integers < 2^53).
+const IOTA: [f64; ROAD_BLOCK] = {
+    let mut v = [0.0; ROAD_BLOCK];
+    let mut i = 0;
+    while i < ROAD_BLOCK {
+        v[i] = i as f64;
+        i += 1;
+    }
+    v
+};
+
 /// The road under the contacts at steps `first`, `first` + 1, ... (one row of nc values per step in
 /// each output): the road input f = k∘r + c∘ṙ (N) with ṙ = r′·speed, and with `xr` the contact
 /// positions x (m) and the roughness r (m) — the general loop's expressions, in its order. Points off
@@ -196,24 +211,77 @@ pub(super) fn road_input(
     dt: f64,
     first: usize,
     fs: &mut [f64],
+    xr: Option<(&mut [f64], &mut [f64])>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { road_input_avx2(path, st, profile, dt, first, fs, xr) };
+    }
+    road_input_body(path, st, profile, dt, first, fs, xr)
+}
+
+/// [`road_input`] compiled for AVX2 (no FMA: the roundings of the baseline).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn road_input_avx2(
+    path: &ContactPath,
+    st: &VehicleStepper,
+    profile: &RoughnessProfile,
+    dt: f64,
+    first: usize,
+    fs: &mut [f64],
+    xr: Option<(&mut [f64], &mut [f64])>,
+) {
+    road_input_body(path, st, profile, dt, first, fs, xr)
+}
+
+#[inline(always)]
+fn road_input_body(
+    path: &ContactPath,
+    st: &VehicleStepper,
+    profile: &RoughnessProfile,
+    dt: f64,
+    first: usize,
+    fs: &mut [f64],
     mut xr: Option<(&mut [f64], &mut [f64])>,
 ) {
     let nc = st.nc;
-    // Contact by contact (its track, spring, damper and offset looked up once); each value is the
-    // expression above, so the order of the loops changes no bit.
+    let steps = fs.len() / nc;
+    // Contact by contact (its track, spring, damper and offset looked up once), block by block of
+    // steps; each value is the expression above (t = step·dt, x = x0 + speed·t + dir·cx), so neither the
+    // order of the loops nor the blocks change a bit.
     for j in 0..nc {
         let track = profile.track(path.track[j]);
         let (k, c, offset) = (st.k[j], st.c[j], path.dir * path.cx[j]);
-        for (s, fr) in fs.chunks_exact_mut(nc).enumerate() {
+        let mut s0 = 0;
+        while s0 < steps {
+            let len = ROAD_BLOCK.min(steps - s0);
             // Through i64: one conversion instruction (the value is the same, far below 2^53).
-            let t = (first + s) as i64 as f64 * dt;
-            let xc = path.x0 + path.speed * t + offset;
-            let (r, slope) = track.sample(xc).unwrap_or((0.0, 0.0));
-            fr[j] = k * r + c * (slope * path.speed);
-            if let Some((xs, rs)) = xr.as_mut() {
-                xs[s * nc + j] = xc;
-                rs[s * nc + j] = r;
+            let base = (first + s0) as i64 as f64;
+            let (mut xs_b, mut u_b) = ([0.0; ROAD_BLOCK], [0.0; ROAD_BLOCK]);
+            for b in 0..len {
+                let t = (base + IOTA[b]) * dt;
+                xs_b[b] = path.x0 + path.speed * t + offset;
+                u_b[b] = track.coordinate(xs_b[b]);
             }
+            // x is monotonic in the step (every operation rounds monotonically): both ends on the
+            // track put the whole block on it.
+            let inside = track.covers(u_b[0]) && track.covers(u_b[len - 1]);
+            for b in 0..len {
+                let (r, slope) = if inside || track.covers(u_b[b]) {
+                    track.sample_at(u_b[b])
+                } else {
+                    (0.0, 0.0)
+                };
+                let row = (s0 + b) * nc + j;
+                fs[row] = k * r + c * (slope * path.speed);
+                if let Some((xs, rs)) = xr.as_mut() {
+                    xs[row] = xs_b[b];
+                    rs[row] = r;
+                }
+            }
+            s0 += len;
         }
     }
 }
@@ -487,6 +555,64 @@ mod tests {
             let (fixed, generic) = (run(false, 0.5 * peak), run(true, 0.5 * peak));
             assert!(fixed.0.is_some());
             assert_eq!(fixed, generic, "n = {n}, diverging");
+        }
+    }
+
+    /// The blocked road input gives the per-sample expressions bit for bit — positions, roughness and
+    /// f — forward and backward, across partial blocks and beyond the profile's end (smooth road there).
+    #[test]
+    fn road_input_equals_the_direct_samples_bit_for_bit() {
+        let prof = sine_profile(0.01, 3.7, 60.0, 0.05);
+        let model = crate::test_util::quarter_car(100.0);
+        let nm = Newmark::average_acceleration(1e-3).unwrap();
+        let st = VehicleStepper::new(&model, &nm, "v").unwrap();
+        let nc = st.nc;
+        let cx = vec![0.3; nc];
+        let track = vec![0; nc];
+        for (x0, speed, dir, first, steps) in [
+            (2.0, 13.7, 1.0, 0, 1000),
+            (2.0, 13.7, 1.0, 777, 130),
+            (58.0, -9.1, -1.0, 5, 71),
+            (55.0, 13.7, 1.0, 3, 600), // leaves the profile at 60 m within the chunk
+        ] {
+            let path = ContactPath {
+                x0,
+                speed,
+                dir,
+                cx: &cx,
+                track: &track,
+            };
+            let (mut f, mut xs, mut rs) = (
+                vec![0.0; steps * nc],
+                vec![0.0; steps * nc],
+                vec![0.0; steps * nc],
+            );
+            road_input(
+                &path,
+                &st,
+                &prof,
+                nm.dt,
+                first,
+                &mut f,
+                Some((&mut xs, &mut rs)),
+            );
+            let mut off = 0;
+            for s in 0..steps {
+                for j in 0..nc {
+                    let t = (first + s) as f64 * nm.dt;
+                    let x = x0 + speed * t + dir * cx[j];
+                    let (r, slope) = prof.sample(track[j], x).unwrap_or_else(|| {
+                        off += 1;
+                        (0.0, 0.0)
+                    });
+                    let fv = st.k[j] * r + st.c[j] * (slope * speed);
+                    let row = s * nc + j;
+                    assert_eq!(xs[row].to_bits(), x.to_bits(), "x, step {s}");
+                    assert_eq!(rs[row].to_bits(), r.to_bits(), "r, step {s}");
+                    assert_eq!(f[row].to_bits(), fv.to_bits(), "f, step {s}");
+                }
+            }
+            assert_eq!(off > 0, x0 == 55.0, "samples off the profile: {off}");
         }
     }
 
