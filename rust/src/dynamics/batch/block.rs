@@ -237,6 +237,9 @@ fn step_lanes(
     let mut faults: Vec<Option<HbrError>> = block.iter().map(|_| None).collect();
     let last = run_to.iter().copied().max().unwrap_or(0);
     let limit = block[0].limit; // one batch, one limit
+                                // The first step at which an active lane ends (its last step), and whether the lanes keep everything.
+    let mut next_end = next_end_of(&active, &run_to);
+    let keeps_all = block.iter().any(|l| l.record == Record::All);
     let mut first = 1;
     while first <= last {
         if first % CHUNK == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
@@ -291,6 +294,17 @@ fn step_lanes(
             step_product(n, ld, pe, &x, &mut q1);
             // Newmark's update of every DOF of every lane, and which lanes left the bounds.
             let bad = update_lanes(n, &a, limit, &mut x, &mut acc, &q1);
+            if !keeps_all && step < next_end && !bad.iter().any(|&b| b) {
+                // The common step: no lane diverged or ends, and every lane keeps its accelerations
+                // only (a batch has one record option).
+                for (w, r) in rows.iter_mut().enumerate() {
+                    if let Some(r) = r.as_mut().filter(|_| active[w]) {
+                        record_accelerations(s, w, n, &acc, &mut r.a[..]);
+                    }
+                }
+                x.copy_within((m2 + nc) * L..(m2 + 2 * nc) * L, m2 * L);
+                continue;
+            }
             for (w, r) in rows.iter_mut().enumerate() {
                 let Some(r) = r.as_mut().filter(|_| active[w]) else {
                     continue;
@@ -305,6 +319,7 @@ fn step_lanes(
                 if bad[w] || step == run_to[w] {
                     // Ended: idle on zeros from now on (no NaN or subnormal in the block's product).
                     active[w] = false;
+                    next_end = next_end_of(&active, &run_to);
                     for k in 0..m2 + 2 * nc {
                         x[k * L + w] = 0.0;
                     }
@@ -362,6 +377,27 @@ fn update_lanes(
         }
     }
     bad
+}
+
+/// The earliest last step of the active lanes (usize::MAX when none is active).
+fn next_end_of(active: &[bool; LANES], run_to: &[usize]) -> usize {
+    (0..run_to.len())
+        .filter(|&w| active[w])
+        .map(|w| run_to[w])
+        .min()
+        .unwrap_or(usize::MAX)
+}
+
+/// Row `s` of a lane's stretch of accelerations (`a`) from the block's q̈ rows (LANES values each; the
+/// lane's run in column `w`): what [`record`] writes for a run keeping its accelerations only.
+#[inline(always)]
+fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut [f64]) {
+    const L: usize = LANES;
+    let w = w % L; // w < L already: lets the compiler drop the index checks
+    for (ai, row) in a[s * n..(s + 1) * n].iter_mut().zip(acc.chunks_exact(L)) {
+        let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
+        *ai = row[w];
+    }
 }
 
 /// Record row `s` of a lane's stretch from the block's state x (rows of LANES values; the lane's run
@@ -443,8 +479,8 @@ impl Lane<'_> {
 /// q₁ = [A | B | S₀ | S]·X for a block: `ps` column-major with leading dimension `ld`, `x` (2n + 2nc)
 /// rows of LANES values, `q1` n rows of LANES values. Each lane is summed column by column with a
 /// separate multiply and add, from 0, then added to 0 — the single run's product
-/// ([`VehicleStepper::equilibrium_step`]), so a lane equals its single pass bit for bit. Only the n rows of the vehicle are computed (tiles of 4 rows, then the
-/// 1–3 left).
+/// ([`VehicleStepper::equilibrium_step`]), so a lane equals its single pass bit for bit. Only the n
+/// rows of the vehicle are computed (tiles of 4 rows, then the 1–3 left).
 #[inline(always)]
 fn step_product(n: usize, ld: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
     let mut i0 = 0;
