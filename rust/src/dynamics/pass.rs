@@ -112,6 +112,13 @@ pub(super) fn off_profile(
     }
 }
 
+/// Whether one DOF's state is within the bounds: |q| ≤ limit, q and q̇ finite (NaN fails every
+/// comparison). No short-circuit, so that checks over many DOFs or lanes compile to SIMD.
+#[inline(always)]
+pub(super) fn in_bounds(q: f64, v: f64, limit: f64) -> bool {
+    (q.abs() <= limit) & (q.abs() < f64::INFINITY) & (v.abs() < f64::INFINITY)
+}
+
 /// The error for a vehicle whose state left the bounds (|q| > limit, or NaN/inf in q or q̇).
 pub(super) fn diverged(
     vi: usize,
@@ -122,7 +129,7 @@ pub(super) fn diverged(
     limit: f64,
 ) -> HbrError {
     let i = (0..q.len())
-        .find(|&i| !(q[i].abs() <= limit && q[i].is_finite() && v[i].is_finite()))
+        .find(|&i| !in_bounds(q[i], v[i], limit))
         .unwrap_or(0);
     HbrError::Simulation {
         step,
@@ -449,7 +456,7 @@ pub fn simulate_pass(
                 (v[i], acc[i]) = advance(&a, live.q_new[i], q[i], v[i], acc[i]);
                 q[i] = live.q_new[i];
             }
-            if (0..n).any(|i| !(q[i].abs() <= limit && q[i].is_finite() && v[i].is_finite())) {
+            if (0..n).any(|i| !in_bounds(q[i], v[i], limit)) {
                 return Err(diverged(vi, step, t, q, v, limit));
             }
             record(

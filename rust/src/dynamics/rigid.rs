@@ -18,7 +18,7 @@
 use std::sync::atomic::Ordering;
 
 use crate::dynamics::newmark::{advance_all, Newmark};
-use crate::dynamics::pass::{diverged, off_profile, Live, PassOptions};
+use crate::dynamics::pass::{diverged, in_bounds, off_profile, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::vehicle::VehicleStepper;
 use crate::error::{HbrError, Result};
@@ -372,10 +372,10 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
         let (q, rest) = x.split_at_mut(n);
         let (v, f) = rest.split_at_mut(n);
         advance_all(a, &q1[..n], q, v, acc, (qo, vo, ao));
-        // NaN fails every comparison; no short-circuit, so that the check compiles to SIMD.
-        let ok = q.iter().zip(v.iter()).fold(true, |ok, (&q1, &v1)| {
-            ok & (q1.abs() <= limit) & (q1.abs() < f64::INFINITY) & (v1.abs() < f64::INFINITY)
-        });
+        let ok = q
+            .iter()
+            .zip(v.iter())
+            .fold(true, |ok, (&q1, &v1)| ok & in_bounds(q1, v1, limit));
         if !ok {
             return Some(s);
         }

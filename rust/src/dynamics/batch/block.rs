@@ -17,7 +17,7 @@ use super::{BatchOutput, Record};
 use crate::dynamics::history::HistoryBuffer;
 use crate::dynamics::newmark::{advance_lanes, Newmark};
 use crate::dynamics::output::VehicleOutput;
-use crate::dynamics::pass::{diverged, new_lives, start_at_rest, Live, PassOptions};
+use crate::dynamics::pass::{diverged, in_bounds, new_lives, start_at_rest, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::rigid::{first_off_profile, road_input, ContactPath, CHUNK};
 use crate::dynamics::road::RigidRoad;
@@ -370,10 +370,7 @@ fn update_lanes(
         let q1: &[f64; L] = q1.try_into().expect("rows of LANES values");
         advance_lanes(a, q1, q, v, acc);
         for w in 0..L {
-            // NaN fails every comparison.
-            let ok =
-                (q[w].abs() <= limit) & (q[w].abs() < f64::INFINITY) & (v[w].abs() < f64::INFINITY);
-            bad[w] |= !ok;
+            bad[w] |= !in_bounds(q[w], v[w], limit);
         }
     }
     bad
@@ -407,9 +404,7 @@ fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut [f64]
 fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], acc: &[f64], r: &mut LaneRows) {
     const L: usize = LANES;
     let (n, nc) = (st.n, st.nc);
-    for (i, ai) in r.a[s * n..(s + 1) * n].iter_mut().enumerate() {
-        *ai = acc[i * L + w];
-    }
+    record_accelerations(s, w, n, acc, r.a);
     if let (Some(q), Some(v)) = (r.q.as_deref_mut(), r.v.as_deref_mut()) {
         let (q, v) = (&mut q[s * n..(s + 1) * n], &mut v[s * n..(s + 1) * n]);
         for i in 0..n {
