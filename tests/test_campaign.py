@@ -226,6 +226,38 @@ def test_a_campaign_whose_runs_all_fail_stops_with_the_first_error(tmp_path):
     assert Store(tmp_path / "s").chunk_files() == []
 
 
+def test_batched_rigid_runs_give_the_rows_of_single_runs_bit_for_bit(monkeypatch):
+    """A chunk's rigid-road bus runs go through the lockstep many-run path keeping accelerations only
+    (hbr.simulation.batch_metrics; more than one block of the core, a partial last one); every row equals
+    the one of the run simulated alone (run_rows), value for value, and a failing run's row carries the
+    single run's error."""
+    from hbr.campaign import worker
+    from hbr.simulation import batch
+
+    vary = {
+        "road_class": Choice(["A", "C"]),
+        "speed_kmh": Uniform(30.0, 60.0),
+        "dt": Choice([1e-3, 0.05], p=[0.9, 0.1]),
+    }
+    camp = short_campaign(runs=21, vary=vary)
+    calls = []
+    real = batch._core.simulate_batch
+
+    def spy(*a, **k):
+        calls.append((len(a[2]), k["record"]))
+        return real(*a, **k)
+
+    monkeypatch.setattr(batch._core, "simulate_batch", spy)
+    batched = run_chunk(camp, list(range(21)))
+    assert sum(n for n, _ in calls) == sum(camp.plan(i).params["dt"] == 1e-3 for i in range(21)) > 16
+    assert {r for _, r in calls} == {"accelerations"} and max(n for n, _ in calls) == worker.BATCH
+    monkeypatch.setattr(worker, "_batched_rows", lambda campaign, runs: {})
+    single = run_chunk(camp, list(range(21)))
+    assert batched.equals(single)
+    errors = [e for e in batched.column("error").to_pylist() if e is not None]
+    assert errors and all("cannot resolve the highest mode" in e for e in errors)
+
+
 def test_chunks_are_written_atomically(tmp_path):
     camp = short_campaign(runs=3)
     store = Store.create(tmp_path / "s", camp.to_dict())

@@ -1,5 +1,6 @@
 """simulate_batch: many passes at once, entry by entry what simulate returns, bit for bit, or the error it
-raises; the core's lockstep batch returns a failing run as the error simulate_pass raises."""
+raises; batch_metrics: what simulate(...).metrics() returns; the core's lockstep batch returns a failing
+run as the error simulate_pass raises."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import pytest
 
 import hbr
 from hbr.scenario import Scenario
-from hbr.simulation import simulate, simulate_batch
+from hbr.simulation import batch_metrics, simulate, simulate_batch
 
 
 def _same_pass(got, want):
@@ -51,6 +52,38 @@ def test_simulate_batch_equals_simulate_run_by_run():
         assert got[0].metrics() == want[0].metrics()
 
 
+def test_batch_metrics_equal_simulate_metrics_run_by_run():
+    base = Scenario(distance=12.0, lead_in=1.0)
+    system = base.bus().system()
+    # Lockstep runs of different lengths and classes; one that simulate refuses (dt), one with loss of
+    # contact (run alone), one without passengers and one too short to rate (errors of metrics()).
+    scenarios = [base.with_overrides(seed=s, speed_kmh=20 + 5 * s, road_class="BCD"[s % 3]) for s in range(5)]
+    scenarios += [
+        base.with_overrides(dt=0.05),
+        base.with_overrides(contact_loss=True, road_class="E"),
+        base.with_overrides(passengers=[]),
+        base.with_overrides(distance=0.5),
+    ]
+    systems = [system] * len(scenarios)
+    systems[7] = scenarios[7].bus().system()
+    want = []
+    for sc, sy in zip(scenarios, systems, strict=True):
+        try:
+            want.append(simulate(sc, system=sy).metrics(motion_sickness=True))
+        except ValueError as exc:
+            want.append(exc)
+    assert [isinstance(w, Exception) for w in want] == [False] * 5 + [True, False, True, True]
+    for threads in (1, 2):
+        got = batch_metrics(scenarios, systems=systems, motion_sickness=True, threads=threads)
+        for g, w in zip(got, want, strict=True):
+            if isinstance(w, Exception):
+                assert type(g) is type(w) and str(g) == str(w)
+            else:
+                assert g == w  # every value of every passenger, exactly
+    exact = batch_metrics(scenarios[:2], systems=system, exact=True)
+    assert exact == [simulate(sc, system=system).metrics(exact=True) for sc in scenarios[:2]]
+
+
 def test_core_batch_returns_a_failing_run_as_the_error_simulate_pass_raises():
     from hbr import _core
 
@@ -91,3 +124,5 @@ def test_simulate_batch_refuses_bad_arguments():
         simulate_batch([base], threads=0)
     with pytest.raises(ValueError, match="systems has 2 entries for 1 scenarios"):
         simulate_batch([base], systems=[system, system])
+    with pytest.raises(ValueError, match="threads must be an integer >= 1"):
+        batch_metrics([base], threads=1.5)

@@ -114,27 +114,9 @@ class Result:
     def comfort_signals(self, vertical: str) -> dict[str, dict[str, np.ndarray]]:
         """Per passenger {"z", "roll", "pitch"} over the evaluation window. ``vertical``: "human" (the
         body's centre of mass — the paper's choice) or "seat" (the seat surface — ISO 2631-1's)."""
-        if vertical not in ("human", "seat"):
-            raise ValueError(f"vertical must be 'human' or 'seat', got {vertical!r}")
-        if not self.seats:
-            raise ValueError(
-                "this pass carried no passengers (Scenario passengers is empty), so there is no comfort to "
-                "rate; give at least one PassengerSpec in passengers"
-            )
-        n = self.t.size - self.eval_start
-        if n * self.dt < MIN_EVALUATED_S:
-            sc = self.scenario
-            raise ValueError(
-                f"the evaluated pass lasts {n * self.dt:.3g} s (distance {sc.get('distance')} m at speed_kmh "
-                f"{sc.get('speed_kmh')}); comfort needs at least {MIN_EVALUATED_S:g} s (the running r.m.s. "
-                "time): increase distance or lower speed_kmh"
-            )
-        s = slice(self.eval_start, None)
-        out = {}
-        for name, seat in self.seats.items():
-            z = (self.humans[name]["z"] if vertical == "human" else seat["z"])[s]
-            out[name] = {"z": z, "roll": seat["roll"][s], "pitch": seat["pitch"][s]}
-        return out
+        return _comfort_signals(
+            self.seats, self.humans, self.t.size, self.eval_start, self.dt, self.scenario, vertical
+        )
 
     def comfort(self, methods=("paper", "iso2631"), **kwargs) -> dict[str, object]:
         """Comfort reports by method (:func:`hbr.comfort.evaluate`): "paper" on the human body's vertical
@@ -162,21 +144,18 @@ class Result:
         evaluated records of at least 60 s; True always, False never (``motion_sickness_note`` says which).
         ``threads``: FFT workers (default 1).
         """
-        from hbr import comfort
-
-        rows = comfort.metric_rows(
-            self.comfort_signals("human"),
-            self.comfort_signals("seat"),
-            self.fs,
+        return _metrics_of_histories(
+            self.seats,
+            self.humans,
+            self.seat_positions,
+            self.t.size,
+            self.eval_start,
+            self.dt,
+            self.scenario,
             exact=exact,
             motion_sickness=motion_sickness,
             threads=threads,
         )
-        out: dict[str, dict[str, float | int | bool | str]] = {}
-        for name, row in rows.items():
-            pos = self.seat_positions[name]
-            out[name] = {"seat_x_m": float(pos["x"]), "seat_y_m": float(pos["y"]), **row}
-        return out
 
     # ---- summary and persistence -----------------------------------------------------------
 
@@ -375,6 +354,73 @@ class Result:
         except ValueError as exc:
             raise fail(str(exc)) from None
         return res
+
+
+def _comfort_signals(
+    seats: dict[str, dict[str, np.ndarray]],
+    humans: dict[str, dict[str, np.ndarray]],
+    n: int,
+    eval_start: int,
+    dt: float,
+    scenario: dict,
+    vertical: str,
+) -> dict[str, dict[str, np.ndarray]]:
+    """:meth:`Result.comfort_signals` of a pass's passenger histories (``n`` samples at ``dt`` s, the
+    evaluation from sample ``eval_start``; ``scenario`` as in :attr:`Result.scenario`, for the messages)."""
+    if vertical not in ("human", "seat"):
+        raise ValueError(f"vertical must be 'human' or 'seat', got {vertical!r}")
+    if not seats:
+        raise ValueError(
+            "this pass carried no passengers (Scenario passengers is empty), so there is no comfort to "
+            "rate; give at least one PassengerSpec in passengers"
+        )
+    m = n - eval_start
+    if m * dt < MIN_EVALUATED_S:
+        raise ValueError(
+            f"the evaluated pass lasts {m * dt:.3g} s (distance {scenario.get('distance')} m at speed_kmh "
+            f"{scenario.get('speed_kmh')}); comfort needs at least {MIN_EVALUATED_S:g} s (the running r.m.s. "
+            "time): increase distance or lower speed_kmh"
+        )
+    s = slice(eval_start, None)
+    out = {}
+    for name, seat in seats.items():
+        z = (humans[name]["z"] if vertical == "human" else seat["z"])[s]
+        out[name] = {"z": z, "roll": seat["roll"][s], "pitch": seat["pitch"][s]}
+    return out
+
+
+def _metrics_of_histories(
+    seats: dict[str, dict[str, np.ndarray]],
+    humans: dict[str, dict[str, np.ndarray]],
+    seat_positions: dict[str, dict[str, float]],
+    n: int,
+    eval_start: int,
+    dt: float,
+    scenario: dict,
+    *,
+    exact: bool = False,
+    motion_sickness: bool | None = None,
+    threads: int = 1,
+) -> dict[str, dict[str, float | int | bool | str]]:
+    """:meth:`Result.metrics` of a pass's passenger histories (arguments as in :func:`_comfort_signals`):
+    what a Result with these histories returns, for callers that keep no whole Result
+    (:func:`hbr.simulation.batch_metrics`)."""
+    from hbr import comfort
+
+    args = (seats, humans, n, eval_start, dt, scenario)
+    rows = comfort.metric_rows(
+        _comfort_signals(*args, "human"),
+        _comfort_signals(*args, "seat"),
+        1.0 / dt,
+        exact=exact,
+        motion_sickness=motion_sickness,
+        threads=threads,
+    )
+    out: dict[str, dict[str, float | int | bool | str]] = {}
+    for name, row in rows.items():
+        pos = seat_positions[name]
+        out[name] = {"seat_x_m": float(pos["x"]), "seat_y_m": float(pos["y"]), **row}
+    return out
 
 
 #: Shortest evaluated pass (s) the comfort methods take: one running r.m.s. time (ISO 2631-1 §6.3.1).

@@ -1,11 +1,12 @@
 """What a worker does with a chunk of runs: simulate the runs, turn their comfort metrics into rows,
 and (:func:`write_chunk`) store them itself, so that the parent process only counts chunks.
 
-Each run is simulated on its own (:func:`hbr.simulate`). The lockstep many-run path
-(:func:`hbr.simulation.simulate_batch`) is not used: a campaign keeps every history of a run (its
-metrics need the tyre forces and the passengers' signals), and recording whole histories lane by lane
-made a block of 8 slower than 8 single passes since the single pass was vectorised (2026-12-24: 44 against
-53 runs/s for one worker, alternated three times).
+The bus's rigid-road runs of a chunk (no traffic stream, no loss of contact, no kept histories) go
+through :func:`hbr.simulation.batch_metrics`, :data:`BATCH` at a time: the core steps them in lockstep
+keeping only their accelerations, the passengers' signals are formed from them as ``simulate`` forms
+them, and each run's metrics are ``simulate(...).metrics()``'s bit for bit. The other runs, and a run
+the batch reports failed (so that its error row is the single run's), are simulated one by one
+(:func:`hbr.simulate`).
 
 Every engine (in-process, process pool, Dask) calls :func:`run_chunk`, so a run's rows depend on the
 run number and the spec only. A run that raises becomes one row with its ``error``; the chunk goes on.
@@ -24,7 +25,11 @@ import pyarrow as pa
 
 from hbr.campaign.spec import Campaign
 
-__all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS"]
+__all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS", "BATCH"]
+
+#: Rigid-road runs stepped together: one lockstep block of the core (hbr._core.simulate_batch's 8
+#: lanes), keeping their accelerations (~1.2 MB a run of the paper's pass).
+BATCH = 8
 
 #: Scenario fields that define a built road (two runs with equal values share one).
 ROAD_FIELDS = ("road_model", "mesh", "element", "friction", "lane", "pavement_points")
@@ -139,21 +144,64 @@ def _pass_rows(campaign, run, params, passes, per_vehicle, history_dir) -> list[
             result.save(Path(history_dir) / f"run-{run:07d}-vehicle-{vehicle}.npz")
         if not result.seats:
             continue
-        for passenger, metrics in _bus_metrics(result, campaign.exact).items():
-            rows.append(
-                {
-                    "run": run,
-                    "row": len(rows),
-                    "vehicle": vehicle,
-                    "vehicle_type": kind,
-                    "passenger": passenger,
-                    **per_vehicle[vehicle],
-                    **params,
-                    **metrics,
-                    "error": None,
-                }
+        rows.extend(
+            _metric_rows(
+                run,
+                len(rows),
+                vehicle,
+                kind,
+                per_vehicle[vehicle],
+                params,
+                _bus_metrics(result, campaign.exact),
             )
+        )
     return rows
+
+
+def _metric_rows(run, first_row, vehicle, kind, per_vehicle, params, metrics) -> list[dict[str, object]]:
+    """One row per passenger of one vehicle's pass, numbered from ``first_row``."""
+    return [
+        {
+            "run": run,
+            "row": first_row + k,
+            "vehicle": vehicle,
+            "vehicle_type": kind,
+            "passenger": passenger,
+            **per_vehicle,
+            **params,
+            **values,
+            "error": None,
+        }
+        for k, (passenger, values) in enumerate(metrics.items())
+    ]
+
+
+def _batched_rows(campaign: Campaign, runs: list[int]) -> dict[int, list[dict[str, object]]]:
+    """{run: rows} of the bus's rigid-road runs of ``runs`` that succeed, through
+    :func:`hbr.simulation.batch_metrics` (:data:`BATCH` runs a call); the other runs are left out (run
+    alone, they report their own errors)."""
+    from hbr.simulation import batch_metrics
+
+    if campaign.traffic is not None or campaign.keep_histories:
+        return {}
+    plans = []
+    for run in runs:
+        try:
+            plan = campaign.plan(run)
+        except Exception:  # the single run reports it
+            continue
+        sc = plan.scenario
+        if sc.road_model == "rigid" and not sc.contact_loss and sc.passengers:
+            plans.append(plan)
+    out: dict[int, list[dict[str, object]]] = {}
+    for b in range(0, len(plans), BATCH):
+        part = plans[b : b + BATCH]
+        systems = [bus_system(p.scenario) for p in part]
+        got = batch_metrics([p.scenario for p in part], systems=systems, exact=campaign.exact)
+        for plan, metrics in zip(part, got, strict=True):
+            if not isinstance(metrics, Exception):
+                out[plan.run] = _metric_rows(plan.run, 0, 0, "bus", {}, dict(plan.params), metrics)
+    return out
 
 
 def run_chunk(campaign: Campaign, runs: list[int], history_dir: str | None = None) -> pa.Table:
@@ -167,10 +215,11 @@ def run_chunk(campaign: Campaign, runs: list[int], history_dir: str | None = Non
 
 
 def _rows(campaign: Campaign, runs: list[int], history_dir: str | None) -> list[dict[str, object]]:
+    batched = _batched_rows(campaign, runs)
     rows: list[dict[str, object]] = []
     for run in runs:
         try:
-            rows.extend(run_rows(campaign, run, history_dir))
+            rows.extend(batched.pop(run) if run in batched else run_rows(campaign, run, history_dir))
         except Exception as exc:  # a failed run is recorded and the campaign goes on
             last = traceback.extract_tb(exc.__traceback__)[-1:] or [None]
             where = f" (at {last[0].filename}:{last[0].lineno})" if last[0] is not None else ""

@@ -1,18 +1,25 @@
 """Many passes at once: rigid-road runs of one vehicle system through the core's lockstep batch, the
-others one by one (:func:`simulate_batch`)."""
+others one by one (:func:`simulate_batch`: whole Results; :func:`batch_metrics`: only their comfort
+metrics, from the accelerations alone)."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
 from hbr import _core
-from hbr.result import Result
+from hbr import _validate as check
+from hbr.result import Result, _metrics_of_histories
 from hbr.scenario import Scenario
 from hbr.simulation.initial_state import _initial_state
-from hbr.simulation.outputs import _result
+from hbr.simulation.outputs import _passenger_histories, _result
 from hbr.simulation.placement import _place, _Placement, _queue
 from hbr.simulation.run import simulate
 from hbr.vehicle import VehicleSystem
+
+#: One lockstep member: (entry index, its system, its placement, its core vehicle dict).
+_Member = tuple[int, VehicleSystem, _Placement, dict]
 
 
 def simulate_batch(
@@ -28,6 +35,72 @@ def simulate_batch(
     ``systems``: one :class:`~hbr.vehicle.VehicleSystem` for every run, one per scenario, or None (each
     scenario's bus).
     """
+
+    def named(i: int, system: VehicleSystem, place: _Placement, res: dict) -> Result:
+        # The rigid road's own loop takes no contact iterations and does not deflect.
+        info = {"iterations": np.zeros(place.n_steps + 1, np.uint64)}
+        return _result(scenarios[i], system, res, info, place, None, np.zeros(len(system.contact_dof)))
+
+    return _lockstep(
+        scenarios, systems, threads, "all", lambda sc, system: simulate(sc, system=system), named
+    )
+
+
+def batch_metrics(
+    scenarios: list[Scenario],
+    *,
+    systems: VehicleSystem | list[VehicleSystem] | None = None,
+    exact: bool = False,
+    motion_sickness: bool | None = None,
+    threads: int = 1,
+) -> list[dict[str, dict[str, object]] | Exception]:
+    """Entry i what ``simulate(scenarios[i], system=systems[i]).metrics(exact=exact,
+    motion_sickness=motion_sickness)`` returns — bit for bit — or the exception it raises (returned).
+    What a Monte Carlo campaign keeps of a run, without its whole Result: the rigid-road runs of
+    :func:`simulate_batch`'s lockstep groups keep only their accelerations in the core (what the
+    passengers' signals are formed from, as ``simulate`` forms them), the others run through
+    ``simulate`` one by one, and so does a lockstep run whose accelerations are not all finite (so that
+    its error is ``simulate``'s). ``threads``: the core's threads (the metrics use one).
+    """
+
+    def alone(sc: Scenario, system: VehicleSystem) -> dict[str, dict[str, object]]:
+        return simulate(sc, system=system).metrics(exact=exact, motion_sickness=motion_sickness)
+
+    def metrics(i: int, system: VehicleSystem, place: _Placement, res: dict) -> dict[str, dict[str, object]]:
+        sc = scenarios[i]
+        a = res["a"]
+        if not check.all_finite(a):  # simulate's Result.validate refuses it: let it say so
+            return alone(sc, system)
+        seats, humans, positions = _passenger_histories(system, a)
+        n, start = place.n_steps + 1, int(round(sc.lead_in / sc.speed / sc.dt))
+        scenario = sc.to_dict()
+        # dt as Result.dt forms it from t = arange(n) * sc.dt: t[1] - t[0] is sc.dt itself.
+        return _metrics_of_histories(
+            seats,
+            humans,
+            positions,
+            n,
+            start,
+            float(sc.dt),
+            scenario,
+            exact=exact,
+            motion_sickness=motion_sickness,
+        )
+
+    return _lockstep(scenarios, systems, threads, "accelerations", alone, metrics)
+
+
+def _lockstep(
+    scenarios: list[Scenario],
+    systems: VehicleSystem | list[VehicleSystem] | None,
+    threads: int,
+    record: str,
+    alone: Callable[[Scenario, VehicleSystem], object],
+    finish: Callable[[int, VehicleSystem, _Placement, dict], object],
+) -> list:
+    """Entry i: ``finish(i, system, placement, core output)`` of the rigid-road runs without loss of
+    contact, stepped together per (system, dt, beta, gamma) by the core keeping ``record``; ``alone(sc,
+    system)`` of the others; any exception either raises, returned in its place."""
     scenarios = list(scenarios)
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
@@ -35,15 +108,15 @@ def simulate_batch(
         systems = [systems] * len(scenarios)
     if len(systems) != len(scenarios):
         raise ValueError(f"systems has {len(systems)} entries for {len(scenarios)} scenarios")
-    out: list[Result | Exception | None] = [None] * len(scenarios)
-    groups: dict[tuple, list[tuple[int, VehicleSystem, _Placement, dict]]] = {}
+    out: list = [None] * len(scenarios)
+    groups: dict[tuple, list[_Member]] = {}
     # A system's check against dt (its modes) is the same for every run with that dt: done once.
     queues: dict[tuple, tuple] = {}
     for i, (sc, system) in enumerate(zip(scenarios, systems, strict=True)):
         try:
             system = system if system is not None else sc.bus().system()
             if sc.road_model != "rigid" or sc.contact_loss:
-                out[i] = simulate(sc, system=system)
+                out[i] = alone(sc, system)
                 continue
             key = (id(system), sc.dt)
             if key not in queues:
@@ -63,17 +136,15 @@ def simulate_batch(
             runs.append({k: core[k] for k in ("x0", "y0", "speed", "q0", "v0")})
             runs[-1].update(n_steps=place.n_steps, profile=len(profiles))
             profiles.append((float(prof.x[0]), float(prof.dx), np.ascontiguousarray(prof.z, dtype=float)))
-        got = _core.simulate_batch(core0, profiles, runs, sc0.dt, sc0.beta, sc0.gamma, threads=threads)
+        got = _core.simulate_batch(
+            core0, profiles, runs, sc0.dt, sc0.beta, sc0.gamma, threads=threads, record=record
+        )
         for (i, system, place, _), res in zip(members, got, strict=True):
             if isinstance(res, Exception):
                 out[i] = res
                 continue
-            # The rigid road's own loop takes no contact iterations and does not deflect.
-            info = {"iterations": np.zeros(place.n_steps + 1, np.uint64)}
             try:
-                out[i] = _result(
-                    scenarios[i], system, res, info, place, None, np.zeros(len(system.contact_dof))
-                )
+                out[i] = finish(i, system, place, res)
             except Exception as exc:
                 out[i] = exc
     return out
