@@ -237,7 +237,7 @@ def mc_rigid_vs_numpy_batched(quick: bool) -> dict:
 
 def e2e_rigid_runs_per_s(quick: bool) -> dict:
     import hbr
-    from hbr.simulation import simulate_batch
+    from hbr.simulation import batch_metrics, simulate_batch
 
     runs = 8 if quick else 32
     base = hbr.Scenario()
@@ -253,8 +253,13 @@ def e2e_rigid_runs_per_s(quick: bool) -> dict:
             for res in simulate_batch(scenarios[c0 : c0 + 16], systems=system):
                 res.metrics()
 
+    def metrics_only():
+        for c0 in range(0, runs, 8):
+            batch_metrics(scenarios[c0 : c0 + 8], systems=system)
+
     tb, ts = paired_times(batched, single, repeats=3 if quick else 5)
-    b, s1 = stats([runs / t for t in tb]), stats([runs / t for t in ts])
+    tm, _ = paired_times(metrics_only, single, repeats=3 if quick else 5)
+    b, s1, m = stats([runs / t for t in tb]), stats([runs / t for t in ts]), stats([runs / t for t in tm])
     return {
         "value": s1["median"],
         "unit": "runs/s",
@@ -265,6 +270,10 @@ def e2e_rigid_runs_per_s(quick: bool) -> dict:
         "batched_runs_per_s": b["median"],
         "batched_min_max": [b["min"], b["max"]],
         "batched_meaning": "the same runs through hbr.simulation.simulate_batch (16 a call) + metrics()",
+        "batch_metrics_runs_per_s": m["median"],
+        "batch_metrics_min_max": [m["min"], m["max"]],
+        "batch_metrics_meaning": "the same runs' metrics through hbr.simulation.batch_metrics (8 a call: "
+        "lockstep, accelerations only; what campaign workers use), bit for bit metrics()'s",
     }
 
 

@@ -258,6 +258,43 @@ def test_batched_rigid_runs_give_the_rows_of_single_runs_bit_for_bit(monkeypatch
     assert errors and all("cannot resolve the highest mode" in e for e in errors)
 
 
+def test_a_chunk_raises_the_heap_thresholds_an_environment_fixed_and_puts_them_back(monkeypatch):
+    """Dask's workers start with MALLOC_TRIM_THRESHOLD_=65536 (every array above 128 kB then mapped and
+    faulted in afresh): a chunk runs with glibc's thresholds raised, restores the environment's values
+    and releases the kept memory; without such a variable, or with a malformed one, it changes nothing."""
+    from hbr.campaign import worker
+
+    class FakeLibc:
+        def __init__(self):
+            self.calls = []
+
+        def mallopt(self, param, value):
+            self.calls.append(("mallopt", param, value))
+            return 1
+
+        def malloc_trim(self, pad):
+            self.calls.append(("malloc_trim", pad))
+            return 1
+
+    monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_", raising=False)
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    libc = FakeLibc()
+    with worker.heap_for_runs(libc):
+        assert libc.calls == [("mallopt", -3, 16 << 20), ("mallopt", -1, 256 << 20)]
+    assert libc.calls[2:] == [("mallopt", -3, 128 * 1024), ("mallopt", -1, 65536), ("malloc_trim", 0)]
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "lots")
+    libc = FakeLibc()
+    with worker.heap_for_runs(libc):
+        pass
+    assert libc.calls == []
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_")
+    libc = FakeLibc()
+    with worker.heap_for_runs(libc):  # nothing fixed: glibc adapts by itself
+        pass
+    assert libc.calls == []
+    assert worker._glibc() is None or hasattr(worker._glibc(), "mallopt")
+
+
 def test_chunks_are_written_atomically(tmp_path):
     camp = short_campaign(runs=3)
     store = Store.create(tmp_path / "s", camp.to_dict())
