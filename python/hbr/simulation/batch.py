@@ -60,7 +60,8 @@ def batch_metrics(
     :func:`simulate_batch`'s lockstep groups keep only their accelerations in the core (what the
     passengers' signals are formed from, as ``simulate`` forms them), the others run through
     ``simulate`` one by one, and so does a lockstep run whose accelerations are not all finite (so that
-    its error is ``simulate``'s). ``threads``: the core's threads (the metrics use one).
+    its error is ``simulate``'s). ``systems`` as in :func:`simulate_batch` (runs step together only when
+    they share one system object); ``threads``: the core's threads (the metrics use one).
     """
 
     def alone(sc: Scenario, system: VehicleSystem) -> dict[str, dict[str, object]]:
