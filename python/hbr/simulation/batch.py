@@ -13,7 +13,7 @@ from hbr import _validate as check
 from hbr.result import Result, _metrics_of_histories
 from hbr.scenario import Scenario
 from hbr.simulation.initial_state import _initial_state
-from hbr.simulation.outputs import _passenger_histories, _result
+from hbr.simulation.outputs import _eval_start, _passenger_histories, _result
 from hbr.simulation.placement import _place, _Placement, _queue
 from hbr.simulation.run import simulate
 from hbr.vehicle import VehicleSystem
@@ -73,17 +73,15 @@ def batch_metrics(
         if not check.all_finite(a):  # simulate's Result.validate refuses it: let it say so
             return alone(sc, system)
         seats, humans, positions = _passenger_histories(system, a)
-        n, start = place.n_steps + 1, int(round(sc.lead_in / sc.speed / sc.dt))
-        scenario = sc.to_dict()
         # dt as Result.dt forms it from t = arange(n) * sc.dt: t[1] - t[0] is sc.dt itself.
         return _metrics_of_histories(
             seats,
             humans,
             positions,
-            n,
-            start,
+            place.n_steps + 1,
+            _eval_start(sc),
             float(sc.dt),
-            scenario,
+            sc.to_dict(),
             exact=exact,
             motion_sickness=motion_sickness,
         )

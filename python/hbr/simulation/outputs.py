@@ -83,6 +83,11 @@ def _road_info(sc: Scenario, road, core_info, d0) -> tuple[str, dict[str, object
     }
 
 
+def _eval_start(sc: Scenario) -> int:
+    """The first evaluated sample of a pass: the one after the lead-in."""
+    return int(round(sc.lead_in / sc.speed / sc.dt))
+
+
 def _result(sc: Scenario, system: VehicleSystem, out, core_info, place: _Placement, road, d0) -> Result:
     """Name one vehicle's histories of a pass (``d0``: the static deflection under its contacts, m)."""
     profile = place.profile
@@ -116,7 +121,7 @@ def _result(sc: Scenario, system: VehicleSystem, out, core_info, place: _Placeme
         seats=seats,
         humans=humans,
         seat_positions=positions,
-        eval_start=int(round(sc.lead_in / sc.speed / sc.dt)),
+        eval_start=_eval_start(sc),
         info=info,
         pavement=pavement,
     )
