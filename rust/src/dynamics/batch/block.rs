@@ -236,8 +236,10 @@ fn step_lanes(
     let mut f_sub = vec![0.0; L * SUB * nc];
     let mut faults: Vec<Option<HbrError>> = block.iter().map(|_| None).collect();
     let last = run_to.iter().copied().max().unwrap_or(0);
-    let limit = block[0].limit; // one batch, one limit
-                                // The first step at which an active lane ends (its last step), and whether the lanes keep everything.
+    // One batch, one limit.
+    let limit = block[0].limit;
+    // The first step at which an active lane ends (its last step), and whether the lanes keep
+    // everything.
     let mut next_end = next_end_of(&active, &run_to);
     let keeps_all = block.iter().any(|l| l.record == Record::All);
     let mut first = 1;
