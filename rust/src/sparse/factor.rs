@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
+use faer::prelude::Reborrow;
 use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholeskyRaw};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -16,6 +17,9 @@ use crate::error::{HbrError, Result};
 use crate::sparse::cholesky::{SparseCholesky, Symbolic};
 use crate::sparse::grid::SplitMix64;
 use crate::sparse::numeric::{factorize_tree_parallel, PermutedLower};
+
+/// Right-hand sides the tree-parallel solve carries in one pass over the factor.
+const TREE_SOLVE_COLUMNS: usize = 32;
 
 /// A numeric Cholesky factor, ready to solve.
 #[derive(Debug)]
@@ -202,23 +206,34 @@ impl Factor {
         self.solve_path(rhs, true)
     }
 
-    /// `tree`: the tree-parallel single-rhs solve of [`crate::sparse::solve`] where it applies, else
-    /// faer's solve (also used for several right-hand sides).
+    /// `tree`: the tree-parallel solve of [`crate::sparse::solve`] where it applies (a supernodal
+    /// factor; right-hand sides in blocks of [`TREE_SOLVE_COLUMNS`]), else faer's solve.
     pub fn solve_path(&self, mut rhs: MatMut<'_, f64>, tree: bool) {
         let par = self.settings.par;
         let sym = &self.symbolic;
-        if let (true, 1, Some(plan), SymbolicCholeskyRaw::Supernodal(sn), Some(perm)) = (
-            tree,
-            rhs.ncols(),
-            &sym.plan,
-            sym.inner.raw(),
-            sym.inner.perm(),
-        ) {
+        if let (true, Some(plan), SymbolicCholeskyRaw::Supernodal(sn), Some(perm)) =
+            (tree, &sym.plan, sym.inner.raw(), sym.inner.perm())
+        {
             let (fwd, inv) = perm.arrays();
-            let mut x: Vec<f64> = fwd.iter().map(|&old| rhs[(old, 0)]).collect();
-            plan.solve(sn, &self.values, &mut x, !matches!(par, Par::Seq));
-            for (i, &new) in inv.iter().enumerate() {
-                rhs[(i, 0)] = x[new];
+            let parallel = !matches!(par, Par::Seq);
+            let mut x: Vec<f64> = Vec::new();
+            let mut c0 = 0;
+            while c0 < rhs.ncols() {
+                let k = TREE_SOLVE_COLUMNS.min(rhs.ncols() - c0);
+                // Permuted rows, the block's k values of a row together.
+                let b = rhs.rb();
+                x.clear();
+                x.extend(
+                    fwd.iter()
+                        .flat_map(|&old| (c0..c0 + k).map(move |j| b[(old, j)])),
+                );
+                plan.solve(sn, &self.values, &mut x, k, parallel);
+                for (i, &new) in inv.iter().enumerate() {
+                    for j in 0..k {
+                        rhs[(i, c0 + j)] = x[new * k + j];
+                    }
+                }
+                c0 += k;
             }
             return;
         }

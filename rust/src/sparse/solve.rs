@@ -1,13 +1,16 @@
-//! Single right-hand-side triangular solves `L y = b`, `Lᵀ x = y` on faer's supernodal factor,
-//! parallel over the subtrees of the elimination tree.
+//! Triangular solves `L Y = B`, `Lᵀ X = Y` on faer's supernodal factor, parallel over the subtrees of
+//! the elimination tree, for one or several right-hand sides.
 //!
-//! A solve reads the factor twice and does two flops per value read: it is memory-bound. faer's own
-//! solve parallelises inside each supernode's dense kernels, which does not help a memory-bound
-//! operation. Here the supernodal elimination tree is split below its top chain (the separator that
-//! nested dissection numbers last): the subtrees under it are independent, so each is solved on its
-//! own thread (reading its own part of L, several cores' worth of bandwidth), and only the top chain
-//! runs alone. The forward solve of a subtree accumulates its updates of the top rows in a private
-//! buffer (summed afterwards); the backward solve of a subtree only reads the top rows.
+//! A solve reads the factor twice and does two flops per value read and right-hand side: it is
+//! memory-bound. faer's own solve parallelises inside each supernode's dense kernels, which does not
+//! help a memory-bound operation. Here the supernodal elimination tree is split below its top chain
+//! (the separator that nested dissection numbers last): the subtrees under it are independent, so each
+//! is solved on its own thread (reading its own part of L, several cores' worth of bandwidth), and only
+//! the top chain runs alone. The forward solve of a subtree accumulates its updates of the top rows in
+//! a private buffer (summed afterwards); the backward solve of a subtree only reads the top rows.
+//! Several right-hand sides are solved in one pass over L (the k values of a row stored together, so a
+//! supernode's rows are one contiguous block): a coupled step's free response with the influence
+//! columns of newly loaded nodes costs about one solve, not one per column.
 //! The arithmetic does not depend on the thread count: sequential and parallel give identical bits.
 
 use faer::linalg::matmul::matmul;
@@ -134,31 +137,33 @@ impl SolvePlan {
         }
     }
 
-    /// Solve `L Lᵀ x = b` in place on the permuted right-hand side `x`.
+    /// Solve `L Lᵀ X = B` in place on the permuted right-hand sides `x`: `k` of them, stored row-major
+    /// (`x[i * k + j]` is row `i` of right-hand side `j`).
     pub(crate) fn solve(
         &self,
         sym: &SymbolicSupernodalCholesky<usize>,
         values: &[f64],
         x: &mut [f64],
+        k: usize,
         parallel: bool,
     ) {
         let n = sym.nrows();
-        debug_assert_eq!(x.len(), n);
+        debug_assert_eq!(x.len(), n * k);
         let n_top = n - self.top_col;
-        let (lower, top) = x.split_at_mut(self.top_col);
-        // Disjoint column slices of the tasks.
+        let (lower, top) = x.split_at_mut(self.top_col * k);
+        // Disjoint row blocks of the tasks.
         let mut parts: Vec<(&[usize; 4], &mut [f64])> = Vec::with_capacity(self.tasks.len());
         let mut rest = lower;
         for t in &self.tasks {
-            let (a, b) = rest.split_at_mut(t[3] - t[2]);
+            let (a, b) = rest.split_at_mut((t[3] - t[2]) * k);
             parts.push((t, a));
             rest = b;
         }
         let top_col = self.top_col;
         let forward = |(t, xs): &mut (&[usize; 4], &mut [f64])| -> Vec<f64> {
-            let mut acc = vec![0.0; n_top];
+            let mut acc = vec![0.0; n_top * k];
             for s in t[0]..t[1] {
-                Supernode::new(sym, values, s).forward(xs, t[2], &mut acc, top_col);
+                Supernode::new(sym, values, s, k).forward(xs, t[2], &mut acc, top_col);
             }
             acc
         };
@@ -175,15 +180,15 @@ impl SolvePlan {
         let ns = sym.n_supernodes();
         let mut empty: [f64; 0] = [];
         for s in self.top_sn..ns {
-            Supernode::new(sym, values, s).forward(top, top_col, &mut empty, n);
+            Supernode::new(sym, values, s, k).forward(top, top_col, &mut empty, n);
         }
         for s in (self.top_sn..ns).rev() {
-            Supernode::new(sym, values, s).backward(top, top_col, &[], n);
+            Supernode::new(sym, values, s, k).backward(top, top_col, &[], n);
         }
         let top: &[f64] = top;
         let backward = |(t, xs): &mut (&[usize; 4], &mut [f64])| {
             for s in (t[0]..t[1]).rev() {
-                Supernode::new(sym, values, s).backward(xs, t[2], top, top_col);
+                Supernode::new(sym, values, s, k).backward(xs, t[2], top, top_col);
             }
         };
         if parallel {
@@ -194,11 +199,32 @@ impl SolvePlan {
     }
 }
 
+/// `rows` rows of `k` right-hand sides stored row-major, as a matrix (one right-hand side: a column).
+#[inline]
+fn rows_of(x: &[f64], rows: usize, k: usize) -> MatRef<'_, f64> {
+    if k == 1 {
+        MatRef::from_column_major_slice(x, rows, 1)
+    } else {
+        MatRef::from_row_major_slice(x, rows, k)
+    }
+}
+
+#[inline]
+fn rows_of_mut(x: &mut [f64], rows: usize, k: usize) -> MatMut<'_, f64> {
+    if k == 1 {
+        MatMut::from_column_major_slice_mut(x, rows, 1)
+    } else {
+        MatMut::from_row_major_slice_mut(x, rows, k)
+    }
+}
+
 /// Supernode `s` of the factor: its first column, its columns' count, the rows of its pattern below
-/// them, and its values split into the dense diagonal block L_ss and the rows below it L_rs.
+/// them, and its values split into the dense diagonal block L_ss and the rows below it L_rs; `k`: the
+/// number of right-hand sides the solve carries.
 struct Supernode<'a> {
     c0: usize,
     ncols: usize,
+    k: usize,
     pattern: &'a [usize],
     diag: MatRef<'a, f64>,
     below: MatRef<'a, f64>,
@@ -206,7 +232,12 @@ struct Supernode<'a> {
 
 impl<'a> Supernode<'a> {
     #[inline]
-    fn new(sym: &'a SymbolicSupernodalCholesky<usize>, values: &'a [f64], s: usize) -> Self {
+    fn new(
+        sym: &'a SymbolicSupernodalCholesky<usize>,
+        values: &'a [f64],
+        s: usize,
+        k: usize,
+    ) -> Self {
         let c0 = sym.supernode_begin()[s];
         let ncols = sym.supernode_end()[s] - c0;
         let pattern = sym.supernode(s).pattern();
@@ -217,17 +248,19 @@ impl<'a> Supernode<'a> {
         Supernode {
             c0,
             ncols,
+            k,
             pattern,
             diag,
             below,
         }
     }
 
-    /// The supernode's own rows of `xs` (whose first entry is row `off`), as a column.
+    /// The supernode's own rows of `xs` (whose first row is row `off`).
     #[inline]
     fn own_rows<'x>(&self, xs: &'x mut [f64], off: usize) -> MatMut<'x, f64> {
-        let rows = &mut xs[self.c0 - off..self.c0 - off + self.ncols];
-        MatMut::from_column_major_slice_mut(rows, self.ncols, 1)
+        let k = self.k;
+        let rows = &mut xs[(self.c0 - off) * k..(self.c0 - off + self.ncols) * k];
+        rows_of_mut(rows, self.ncols, k)
     }
 
     /// `y_s = L_ss⁻¹ x_s`, then `x_r -= L_rs y_s` for the rows `r` of the pattern: rows below `top_col`
@@ -235,21 +268,23 @@ impl<'a> Supernode<'a> {
     /// faer's (SIMD-dispatched), sequential.
     #[inline]
     fn forward(&self, xs: &mut [f64], off: usize, acc: &mut [f64], top_col: usize) {
-        let npat = self.pattern.len();
-        let mut t = vec![0.0; npat];
+        let (npat, k) = (self.pattern.len(), self.k);
+        let mut t = vec![0.0; npat * k];
         {
             let mut y = self.own_rows(xs, off);
             solve_lower_triangular_in_place(self.diag, y.rb_mut(), Par::Seq);
             if npat > 0 {
-                let tm = MatMut::from_column_major_slice_mut(&mut t, npat, 1);
+                let tm = rows_of_mut(&mut t, npat, k);
                 matmul(tm, Accum::Replace, self.below, y.rb(), 1.0, Par::Seq);
             }
         }
-        for (&r, &tv) in self.pattern.iter().zip(&t) {
+        for (&r, tv) in self.pattern.iter().zip(t.chunks_exact(k)) {
             if r < top_col {
-                xs[r - off] -= tv;
+                let d = &mut xs[(r - off) * k..][..k];
+                d.iter_mut().zip(tv).for_each(|(d, v)| *d -= v);
             } else {
-                acc[r - top_col] += tv;
+                let d = &mut acc[(r - top_col) * k..][..k];
+                d.iter_mut().zip(tv).for_each(|(d, v)| *d += v);
             }
         }
     }
@@ -258,26 +293,22 @@ impl<'a> Supernode<'a> {
     /// `top_col` on from `top`.
     #[inline]
     fn backward(&self, xs: &mut [f64], off: usize, top: &[f64], top_col: usize) {
-        let npat = self.pattern.len();
-        let xp: Vec<f64> = self
-            .pattern
-            .iter()
-            .map(|&r| {
-                if r < top_col {
-                    xs[r - off]
-                } else {
-                    top[r - top_col]
-                }
-            })
-            .collect();
+        let (npat, k) = (self.pattern.len(), self.k);
+        let mut xp: Vec<f64> = Vec::with_capacity(npat * k);
+        for &r in self.pattern {
+            xp.extend_from_slice(if r < top_col {
+                &xs[(r - off) * k..][..k]
+            } else {
+                &top[(r - top_col) * k..][..k]
+            });
+        }
         let mut y = self.own_rows(xs, off);
         if npat > 0 {
-            let xpm = MatRef::from_column_major_slice(&xp, npat, 1);
             matmul(
                 y.rb_mut(),
                 Accum::Add,
                 self.below.transpose(),
-                xpm,
+                rows_of(&xp, npat, k),
                 -1.0,
                 Par::Seq,
             );
