@@ -98,7 +98,7 @@ fn relax_and_par_study() {
     }
 }
 
-/// Tree-parallel solve vs faer's solve, same factor.
+/// The single right-hand-side solve, sequential and tree-parallel, same factor.
 fn solve_path_study() {
     let p = grid_problem(60, 20, 10, 1, 0.0);
     let n = p.a.nrows();
@@ -107,23 +107,18 @@ fn solve_path_study() {
             .factor(p.a.as_ref(), &p.nested_dissection())
             .unwrap();
         let b = random_vec(n, 1);
-        for tree in [true, false, true, false] {
-            let mut x = b.clone();
-            let mut t = f64::INFINITY; // minimum over repeats: robust to other load on the machine
-            for _ in 0..20 {
-                x.copy_from_slice(&b);
-                let t0 = std::time::Instant::now();
-                f.solve_path(
-                    faer::MatMut::from_column_major_slice_mut(&mut x, n, 1),
-                    tree,
-                );
-                t = t.min(t0.elapsed().as_secs_f64());
-            }
-            println!(
-                "{par:?} tree {tree}: {t:.4} s residual {:.2e}",
-                p.relative_residual(&x, &b)
-            );
+        let mut x = b.clone();
+        let mut t = f64::INFINITY; // minimum over repeats: robust to other load on the machine
+        for _ in 0..20 {
+            x.copy_from_slice(&b);
+            let t0 = std::time::Instant::now();
+            f.solve_in_place(&mut x).unwrap();
+            t = t.min(t0.elapsed().as_secs_f64());
         }
+        println!(
+            "{par:?}: {t:.4} s residual {:.2e}",
+            p.relative_residual(&x, &b)
+        );
     }
 }
 

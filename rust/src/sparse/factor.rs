@@ -17,9 +17,7 @@ use crate::error::{HbrError, Result};
 use crate::sparse::cholesky::{SparseCholesky, Symbolic};
 use crate::sparse::grid::SplitMix64;
 use crate::sparse::numeric::{factorize_tree_parallel, PermutedLower};
-
-/// Right-hand sides the tree-parallel solve carries in one pass over the factor.
-const TREE_SOLVE_COLUMNS: usize = 32;
+use crate::sparse::solve::MAX_COLUMNS;
 
 /// A numeric Cholesky factor, ready to solve.
 #[derive(Debug)]
@@ -140,6 +138,12 @@ impl Factor {
                 .map(|_| ())
                 .map_err(|LltError::NonPositivePivot { index }| index)
         };
+        if res.is_ok() {
+            if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&sym.plan, sym.inner.raw())
+            {
+                plan.pack(sn, &mut self.values);
+            }
+        }
         self.factor_seconds = t0.elapsed().as_secs_f64();
         sym.n_factorizations.fetch_add(1, AtomicOrdering::Relaxed);
         if let Err(index) = res {
@@ -202,50 +206,66 @@ impl Factor {
         Ok(())
     }
 
-    fn solve_unchecked(&self, rhs: MatMut<'_, f64>) {
-        self.solve_path(rhs, true)
-    }
-
-    /// `tree`: the tree-parallel solve of [`crate::sparse::solve`] where it applies (a supernodal
-    /// factor; right-hand sides in blocks of [`TREE_SOLVE_COLUMNS`]), else faer's solve.
-    pub fn solve_path(&self, mut rhs: MatMut<'_, f64>, tree: bool) {
+    /// The supernodal solves of [`crate::sparse::solve`] on the packed factor, right-hand sides in
+    /// blocks of [`MAX_COLUMNS`]; faer's solve for a simplicial factor.
+    fn solve_unchecked(&self, mut rhs: MatMut<'_, f64>) {
         let par = self.settings.par;
         let sym = &self.symbolic;
-        if let (true, Some(plan), SymbolicCholeskyRaw::Supernodal(sn), Some(perm)) =
-            (tree, &sym.plan, sym.inner.raw(), sym.inner.perm())
+        if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn), Some(perm)) =
+            (&sym.plan, sym.inner.raw(), sym.inner.perm())
         {
             let (fwd, inv) = perm.arrays();
             let parallel = !matches!(par, Par::Seq);
             let mut x: Vec<f64> = Vec::new();
             let mut c0 = 0;
             while c0 < rhs.ncols() {
-                let k = TREE_SOLVE_COLUMNS.min(rhs.ncols() - c0);
-                // Permuted rows, the block's k values of a row together.
+                let k = MAX_COLUMNS.min(rhs.ncols() - c0);
+                // Permuted rows, the block's values of a row together, padded with zero columns to a
+                // power of two (the kernels are compiled for those widths; padding costs flops, not
+                // reads of L).
+                let kp = k.next_power_of_two();
                 let b = rhs.rb();
                 x.clear();
-                x.extend(
-                    fwd.iter()
-                        .flat_map(|&old| (c0..c0 + k).map(move |j| b[(old, j)])),
-                );
-                plan.solve(sn, &self.values, &mut x, k, parallel);
+                x.extend(fwd.iter().flat_map(|&old| {
+                    (c0..c0 + kp).map(move |j| if j < c0 + k { b[(old, j)] } else { 0.0 })
+                }));
+                plan.solve(sn, &self.values, &mut x, kp, parallel);
                 for (i, &new) in inv.iter().enumerate() {
                     for j in 0..k {
-                        rhs[(i, c0 + j)] = x[new * k + j];
+                        rhs[(i, c0 + j)] = x[new * kp + j];
                     }
                 }
                 c0 += k;
             }
             return;
         }
-        let req = self
-            .symbolic
-            .inner
-            .solve_in_place_scratch::<f64>(rhs.ncols(), par);
+        let req = sym.inner.solve_in_place_scratch::<f64>(rhs.ncols(), par);
         let mut mem = MemBuffer::new(req);
-        LltRef::new(&self.symbolic.inner, &self.values).solve_in_place_with_conj(
+        LltRef::new(&sym.inner, &self.values).solve_in_place_with_conj(
             Conj::No,
             rhs,
             par,
+            MemStack::new(&mut mem),
+        );
+    }
+
+    /// faer's own supernodal solve on the factor unpacked back into faer's layout: an independent
+    /// oracle for the tests of the packed solves.
+    #[cfg(test)]
+    pub(crate) fn solve_with_faer(&self, rhs: MatMut<'_, f64>) {
+        let sym = &self.symbolic;
+        let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&sym.plan, sym.inner.raw()) else {
+            panic!("not a supernodal factor");
+        };
+        let faer_values = plan.unpack(sn, &self.values);
+        let req = sym
+            .inner
+            .solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq);
+        let mut mem = MemBuffer::new(req);
+        LltRef::new(&sym.inner, &faer_values).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            Par::Seq,
             MemStack::new(&mut mem),
         );
     }

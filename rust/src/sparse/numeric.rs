@@ -10,7 +10,8 @@
 //! Per supernode `s` (left-looking, as faer): gather the columns of `P A Pᵀ` into the dense block
 //! `L_s` (diagonal block over the rows of the pattern), subtract the updates `L_d,mid·L_d,midᵀ` of every
 //! descendant `d` whose pattern meets the columns of `s`, factor the diagonal block (dense LLᵀ) and
-//! solve the rows below against it. The values are written in faer's layout, so faer's solves apply.
+//! solve the rows below against it. The values are written in faer's layout (which the solves then
+//! pack: `solve::SolvePlan::pack`).
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{

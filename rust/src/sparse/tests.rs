@@ -143,46 +143,57 @@ fn solve_many_equals_single_solves() {
 }
 
 #[test]
-fn tree_solve_of_many_columns_equals_faer_and_is_thread_independent() {
-    // Large enough for a tree split; 40 columns: a full block of the tree solve and a partial one.
+fn packed_solve_of_many_columns_equals_faer_and_is_thread_independent() {
+    // Large enough for a tree split.
     let p = grid_problem(16, 12, 10, 5, 0.0);
     let n = p.a.nrows();
     let mut f = SparseCholesky::sequential()
         .factor(p.a.as_ref(), &p.nested_dissection())
         .unwrap();
     assert!(f.symbolic().solve_tasks() >= 2);
-    let k = 40;
-    let b = Mat::<f64>::from_fn(n, k, |i, j| {
-        ((i * 7 + j * 13) % 17) as f64 - 8.0 + 0.01 * j as f64
-    });
-    let solve = |f: &crate::sparse::Factor, tree: bool| {
-        let mut x = b.clone();
-        f.solve_path(x.as_mut(), tree);
-        x
-    };
-    let (x_tree, x_faer) = (solve(&f, true), solve(&f, false));
-    f.set_par(Par::rayon(2));
-    assert_eq!(
-        solve(&f, true),
-        x_tree,
-        "the tree solve depends on the threads"
-    );
-    // Against faer's own supernodal solve (another kernel order): rounding only.
-    let scale = x_faer.norm_max();
-    assert!((&x_tree - &x_faer).norm_max() <= 1e-13 * scale);
-    // Each column is also what its own one-column tree solve gives, to rounding, and solves A x = b.
-    for j in [0, 31, 32, 39] {
-        let mut x: Vec<f64> = (0..n).map(|i| b[(i, j)]).collect();
-        f.solve_in_place(&mut x).unwrap();
-        let col: Vec<f64> = (0..n).map(|i| x_tree[(i, j)]).collect();
-        let err = x
-            .iter()
-            .zip(&col)
-            .map(|(a, c)| (a - c).abs())
-            .fold(0.0, f64::max);
-        assert!(err <= 1e-13 * scale, "column {j}: {err:e}");
-        let bj: Vec<f64> = (0..n).map(|i| b[(i, j)]).collect();
-        assert!(p.relative_residual(&col, &bj) <= 1e-10);
+    // The packed layout keeps the supernodes' values on and below the diagonal: nnz(L) and the zeros
+    // of faer's relaxed supernodes, fewer than faer's dense blocks.
+    let (sym, plan) = (f.symbolic(), f.symbolic().plan.as_ref().unwrap());
+    assert!(sym.nnz_l() <= plan.packed_len() && plan.packed_len() < sym.len_val());
+    // Widths 2, 4 (3 padded), 8 (6 padded), then 32 and 16 (45: a full block and 13 padded).
+    for k in [2, 3, 6, 45] {
+        let b = Mat::<f64>::from_fn(n, k, |i, j| {
+            ((i * 7 + j * 13) % 17) as f64 - 8.0 + 0.01 * j as f64
+        });
+        let solve = |f: &crate::sparse::Factor| {
+            let mut x = b.clone();
+            f.solve_many(x.as_mut()).unwrap();
+            x
+        };
+        f.set_par(Par::Seq);
+        let x_tree = solve(&f);
+        let mut x_faer = b.clone();
+        f.solve_with_faer(x_faer.as_mut());
+        f.set_par(Par::rayon(2));
+        assert_eq!(
+            solve(&f),
+            x_tree,
+            "k = {k}: the solve depends on the threads"
+        );
+        // Against faer's own supernodal solve on the factor unpacked to its layout (other kernels,
+        // other orders of summation): rounding only.
+        let scale = x_faer.norm_max();
+        let diff = (&x_tree - &x_faer).norm_max();
+        assert!(diff <= 1e-13 * scale, "k = {k}: {diff:e} from faer's solve");
+        // Each column is also what its own one-column solve gives, to rounding, and solves A x = b.
+        for j in [0, k / 2, k - 1] {
+            let bj: Vec<f64> = (0..n).map(|i| b[(i, j)]).collect();
+            let mut x = bj.clone();
+            f.solve_in_place(&mut x).unwrap();
+            let col: Vec<f64> = (0..n).map(|i| x_tree[(i, j)]).collect();
+            let err = x
+                .iter()
+                .zip(&col)
+                .map(|(a, c)| (a - c).abs())
+                .fold(0.0, f64::max);
+            assert!(err <= 1e-13 * scale, "k = {k}, column {j}: {err:e}");
+            assert!(p.relative_residual(&col, &bj) <= 1e-10);
+        }
     }
 }
 
