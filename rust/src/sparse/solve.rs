@@ -419,11 +419,11 @@ fn tri_forward(tri: &[f64], w: usize, k: usize, y: &mut [f64]) {
                     .for_each(|(b, &l)| *b -= l * yj);
             }
         }
-        2 => forward_columns::<2>(tri, w, w, y),
-        4 => forward_columns::<4>(tri, w, w, y),
-        8 => forward_columns::<8>(tri, w, w, y),
-        16 => forward_columns::<16>(tri, w, w, y),
-        32 => forward_columns::<32>(tri, w, w, y),
+        2 => forward_columns::<2>(tri, w, y),
+        4 => forward_columns::<4>(tri, w, y),
+        8 => forward_columns::<8>(tri, w, y),
+        16 => forward_columns::<16>(tri, w, y),
+        32 => forward_columns::<32>(tri, w, y),
         _ => unreachable!("k is a power of two <= MAX_COLUMNS"),
     }
 }
@@ -441,32 +441,33 @@ fn tri_backward(tri: &[f64], w: usize, k: usize, y: &mut [f64]) {
                 head[j] = (head[j] - dot(&col[1..], below)) / col[0];
             }
         }
-        2 => backward_columns::<2>(tri, w, w, y),
-        4 => backward_columns::<4>(tri, w, w, y),
-        8 => backward_columns::<8>(tri, w, w, y),
-        16 => backward_columns::<16>(tri, w, w, y),
-        32 => backward_columns::<32>(tri, w, w, y),
+        2 => backward_columns::<2>(tri, w, y),
+        4 => backward_columns::<4>(tri, w, y),
+        8 => backward_columns::<8>(tri, w, y),
+        16 => backward_columns::<16>(tri, w, y),
+        32 => backward_columns::<32>(tri, w, y),
         _ => unreachable!("k is a power of two <= MAX_COLUMNS"),
     }
 }
 
-/// The four packed columns j..j+4 of a supernode of `m` rows starting at `p`, each from its diagonal.
+/// Columns j..j+4 of the packed lower triangle `l` of `w` columns, column j starting at `p`, each from
+/// its diagonal.
 #[inline(always)]
-fn four_columns(l: &[f64], p: usize, m: usize, j: usize) -> [&[f64]; 4] {
-    let (c0, rest) = l[p..].split_at(m - j);
-    let (c1, rest) = rest.split_at(m - j - 1);
-    let (c2, rest) = rest.split_at(m - j - 2);
-    [c0, c1, c2, &rest[..m - j - 3]]
+fn four_columns(l: &[f64], p: usize, w: usize, j: usize) -> [&[f64]; 4] {
+    let (c0, rest) = l[p..].split_at(w - j);
+    let (c1, rest) = rest.split_at(w - j - 1);
+    let (c2, rest) = rest.split_at(w - j - 2);
+    [c0, c1, c2, &rest[..w - j - 3]]
 }
 
-/// The forward sweep of a supernode (`w` packed columns, `m` rows) on the work rows `z` (K values a
-/// row): four columns of L at a time, so a row below them is loaded and stored once per four columns
+/// `Z = T⁻¹ Z` for the packed lower triangle `l` of `w` columns and the w rows of `z` (K values a
+/// row): four columns of T at a time, so a row below them is loaded and stored once per four columns
 /// (with K right-hand sides the sweep is bound by these row updates, not by reading L).
 #[inline(always)]
-fn forward_columns<const K: usize>(l: &[f64], w: usize, m: usize, z: &mut [f64]) {
+fn forward_columns<const K: usize>(l: &[f64], w: usize, z: &mut [f64]) {
     let (mut p, mut j) = (0, 0);
     while j + 4 <= w {
-        let c = four_columns(l, p, m, j);
+        let c = four_columns(l, p, w, j);
         let (head, below) = z.split_at_mut((j + 4) * K);
         let blk = &mut head[j * K..];
         let mut y = [[0.0f64; K]; 4];
@@ -494,12 +495,12 @@ fn forward_columns<const K: usize>(l: &[f64], w: usize, m: usize, z: &mut [f64])
                 row[r] -= a * y[0][r] + b * y[1][r] + e * y[2][r] + d * y[3][r];
             }
         }
-        p += 4 * (m - j) - 6;
+        p += 4 * (w - j) - 6;
         j += 4;
     }
     while j < w {
-        let col = &l[p..p + m - j];
-        p += m - j;
+        let col = &l[p..p + w - j];
+        p += w - j;
         let (head, below) = z.split_at_mut((j + 1) * K);
         let mut y = [0.0f64; K];
         for (yr, &x) in y.iter_mut().zip(&head[j * K..]) {
@@ -516,16 +517,16 @@ fn forward_columns<const K: usize>(l: &[f64], w: usize, m: usize, z: &mut [f64])
     }
 }
 
-/// The backward sweep of a supernode (`w` packed columns, `m` rows) on the work rows `z` (K values a
+/// `Z = T⁻ᵀ Z` for the packed lower triangle `l` of `w` columns and the w rows of `z` (K values a
 /// row): the last `w % 4` columns one by one, then four columns at a time, so that each row below
 /// them is loaded once per four columns.
 #[inline(always)]
-fn backward_columns<const K: usize>(l: &[f64], w: usize, m: usize, z: &mut [f64]) {
+fn backward_columns<const K: usize>(l: &[f64], w: usize, z: &mut [f64]) {
     let (mut p, mut j) = (l.len(), w);
     while j % 4 != 0 {
         j -= 1;
-        p -= m - j;
-        let col = &l[p..p + m - j];
+        p -= w - j;
+        let col = &l[p..p + w - j];
         let (head, below) = z.split_at_mut((j + 1) * K);
         let mut s = [0.0f64; K];
         for (row, &li) in below.chunks_exact(K).zip(&col[1..]) {
@@ -540,8 +541,8 @@ fn backward_columns<const K: usize>(l: &[f64], w: usize, m: usize, z: &mut [f64]
     }
     while j > 0 {
         j -= 4;
-        p -= 4 * (m - j) - 6;
-        let c = four_columns(l, p, m, j);
+        p -= 4 * (w - j) - 6;
+        let c = four_columns(l, p, w, j);
         let (head, below) = z.split_at_mut((j + 4) * K);
         let mut s = [[0.0f64; K]; 4];
         let below_of = |q: usize| c[q][4 - q..].iter();
