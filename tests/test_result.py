@@ -225,6 +225,19 @@ def test_a_summary_never_holds_nan(short_saved):
         res.summary()
 
 
+def test_non_finite_paths_name_every_nan_and_inf_at_any_depth():
+    from hbr.result import _non_finite_keys
+
+    nested = {
+        "a": 1.0,
+        "b": {"c": [0.5, float("inf"), (2, np.float32("nan"))], "d": "text", "e": True},
+        "f": np.float64(-np.inf),
+        "g": [{"h": 3}],
+    }
+    assert _non_finite_keys(nested) == ["b.c[1]", "b.c[2][1]", "f"]
+    assert _non_finite_keys({"a": [1.0, np.float32(2.0)], "b": {"c": (3, "x")}}) == []
+
+
 def test_result_is_one_class_under_its_three_names():
     from hbr.result import Result
     from hbr.simulation import Result as from_simulation

@@ -9,6 +9,7 @@ summary (``summary()``), the check that it is a result (``validate()``) and pers
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,9 +101,9 @@ class Result:
         force is a difference of quantities of the static load's size, so "zero" carries round-off of
         ~1e-16 of it (a lifted tyre reads 1e-12..1e-11 N, not 0).
         """
-        f = self.contact_force
-        floor = 1e-9 * np.abs(f.mean(axis=0))
-        return np.count_nonzero(f <= floor, axis=0) * self.dt
+        f = np.ascontiguousarray(self.contact_force.T)  # rows: faster reductions
+        floor = 1e-9 * np.abs(f.mean(axis=1))
+        return np.count_nonzero(f <= floor[:, None], axis=1) * self.dt
 
     def dynamic_load_coefficient(self) -> np.ndarray:
         """Per tyre: std of the contact force / its mean over the evaluation window (-)."""
@@ -431,8 +432,27 @@ SEAT_AXES = ("z", "roll", "pitch")
 HUMAN_AXES = ("z", "z1", "z2")
 
 
+def _all_finite(value: object) -> bool:
+    """No NaN/inf float in nested dicts and lists (the fast test: no paths formed)."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, float):  # numpy's float64 is a float
+            if not math.isfinite(v):
+                return False
+        elif isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list | tuple):
+            stack.extend(v)
+        elif isinstance(v, np.floating) and not np.isfinite(v):
+            return False
+    return True
+
+
 def _non_finite_keys(value: object, where: str = "") -> list[str]:
     """Paths (``passengers[0].a_w.paper``) of the NaN/inf floats in nested dicts and lists."""
+    if not where and _all_finite(value):
+        return []
     if isinstance(value, dict):
         return [p for k, v in value.items() for p in _non_finite_keys(v, f"{where}.{k}" if where else str(k))]
     if isinstance(value, list | tuple):
