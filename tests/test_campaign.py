@@ -18,6 +18,7 @@ import pytest
 from scipy import stats
 
 import hbr
+from hbr import _allocator
 from hbr.campaign import (
     Campaign,
     CampaignError,
@@ -292,7 +293,7 @@ def test_a_chunk_raises_the_heap_thresholds_an_environment_fixed_and_puts_them_b
     with worker.heap_for_runs(libc):  # nothing fixed: glibc adapts by itself
         pass
     assert libc.calls == []
-    assert worker._glibc() is None or hasattr(worker._glibc(), "mallopt")
+    assert _allocator.glibc() is None or hasattr(_allocator.glibc(), "mallopt")
 
 
 def test_chunks_are_written_atomically(tmp_path):

@@ -6,8 +6,10 @@ Vibration" (Appl. Sci. 2020) and goes beyond it. SI units everywhere (m, s, kg, 
 
 from __future__ import annotations
 
-from hbr import _core
+from hbr import _allocator, _core
 from hbr.errors import FactorizationError, HbrError, ResultFileError, SimulationError
+
+_allocator.tune()  # glibc's heap thresholds for arrays of 0.1-16 MB (hbr._allocator says why)
 
 __version__ = _core.build_info()["hbr"]
 
@@ -69,5 +71,6 @@ def __getattr__(name: str) -> object:
 
 
 def build_info() -> dict[str, object]:
-    """Versions of hbr and of its compiled core's crates, thread count, parallel paths."""
-    return dict(_core.build_info())
+    """Versions of hbr and of its compiled core's crates, thread count, parallel paths, and what was done
+    to glibc's heap thresholds at import (``"allocator"``, :mod:`hbr._allocator`)."""
+    return {**_core.build_info(), "allocator": _allocator.STATE}

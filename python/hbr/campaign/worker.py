@@ -17,9 +17,7 @@ keyed by the scenario fields that define it, for the worker's lifetime.
 
 from __future__ import annotations
 
-import ctypes
 import os
-import platform
 import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -28,6 +26,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from hbr import _allocator
 from hbr.campaign.spec import Campaign
 
 __all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS", "BATCH"]
@@ -219,22 +218,8 @@ def run_chunk(campaign: Campaign, runs: list[int], history_dir: str | None = Non
         return _table(_rows(campaign, runs, history_dir))
 
 
-# glibc's mallopt parameters (malloc.h).
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
-#: glibc's defaults of both (bytes).
-_GLIBC_DEFAULT_THRESHOLD = 128 * 1024
 #: What a chunk runs with: arrays up to 16 MB from the heap, up to 256 MB of freed heap kept.
 _RUN_MMAP_THRESHOLD, _RUN_TRIM_THRESHOLD = 16 << 20, 256 << 20
-
-
-def _glibc():
-    """The C library when it is glibc (its mallopt), else None."""
-    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
-        return None
-    try:
-        return ctypes.CDLL("libc.so.6")
-    except OSError:
-        return None
 
 
 @contextmanager
@@ -244,26 +229,27 @@ def heap_for_runs(libc=None) -> Iterator[None]:
     released. Dask's workers start with ``MALLOC_TRIM_THRESHOLD_=65536``, and a fixed threshold turns
     off glibc's adaptive one: every array above 128 kB is then mapped fresh and faulted in, and a run
     allocates dozens of them (FFT buffers, histories): a chunk of 75 paper runs measured 0.69 s in a
-    process without it, 1.07 s with it (2026-12-24). Elsewhere (no such variable, or not glibc) it does
-    nothing. ``libc``: the library to call (tests)."""
-    fixed = [os.environ.get(k) for k in ("MALLOC_TRIM_THRESHOLD_", "MALLOC_MMAP_THRESHOLD_")]
+    process without it, 1.07 s with it (2026-12-24). Elsewhere it does nothing: without such a variable
+    ``import hbr`` raised the thresholds for the whole process (:mod:`hbr._allocator`), and other C
+    libraries have no such thresholds. ``libc``: the library to call (tests)."""
+    fixed = [os.environ.get(k) for k in _allocator.ENV_THRESHOLDS]
     lib = None
     if any(v is not None for v in fixed):
-        lib = libc if libc is not None else _glibc()
+        lib = libc if libc is not None else _allocator.glibc()
     try:
-        trim, mmap = (int(v) if v is not None else _GLIBC_DEFAULT_THRESHOLD for v in fixed)
+        trim, mmap = (int(v) if v is not None else _allocator.GLIBC_DEFAULT_THRESHOLD for v in fixed)
     except ValueError:  # glibc ignores a malformed value too
         lib = None
     if lib is None:
         yield
         return
-    lib.mallopt(_M_MMAP_THRESHOLD, _RUN_MMAP_THRESHOLD)
-    lib.mallopt(_M_TRIM_THRESHOLD, _RUN_TRIM_THRESHOLD)
+    lib.mallopt(_allocator.M_MMAP_THRESHOLD, _RUN_MMAP_THRESHOLD)
+    lib.mallopt(_allocator.M_TRIM_THRESHOLD, _RUN_TRIM_THRESHOLD)
     try:
         yield
     finally:
-        lib.mallopt(_M_MMAP_THRESHOLD, mmap)
-        lib.mallopt(_M_TRIM_THRESHOLD, trim)
+        lib.mallopt(_allocator.M_MMAP_THRESHOLD, mmap)
+        lib.mallopt(_allocator.M_TRIM_THRESHOLD, trim)
         lib.malloc_trim(0)
 
 
