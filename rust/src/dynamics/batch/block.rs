@@ -203,6 +203,10 @@ fn step_lanes(
     let st = block[0].live.stepper.clone();
     let (n, nc) = (st.n, st.nc);
     let (ld, pe) = st.equilibrium_step_matrix();
+    // Each coefficient stored four times (one AVX2 register): the product loads it whole instead of
+    // broadcasting it, which on this machine's cores takes an FP-pipe shuffle per use.
+    let pe: Vec<[f64; 4]> = pe.iter().map(|&v| [v; 4]).collect();
+    let pe = &pe[..];
     let m2 = 2 * n;
     let a = nm.constants();
     let dt = nm.dt;
@@ -234,6 +238,7 @@ fn step_lanes(
     let mut q1 = vec![0.0; n * L];
     // The road input of the lanes that keep only accelerations: SUB rows of nc per lane.
     let mut f_sub = vec![0.0; L * SUB * nc];
+    let mut f_blk = vec![0.0; SUB * nc * L];
     let mut faults: Vec<Option<HbrError>> = block.iter().map(|_| None).collect();
     let last = run_to.iter().copied().max().unwrap_or(0);
     // One batch, one limit.
@@ -284,15 +289,22 @@ fn step_lanes(
                 })
             })
             .collect();
-        for step in first..=end {
-            let s = step - first;
-            for (w, r) in rows.iter().enumerate() {
-                if let Some(r) = r.as_ref().filter(|_| active[w]) {
-                    for (j, &fj) in r.f[s * nc..(s + 1) * nc].iter().enumerate() {
-                        x[(m2 + nc + j) * L + w] = fj;
+        // The stretch's road input in the block's layout (step, contact, lane), zero where a lane has
+        // no step: each step's f₁ is then one contiguous copy into x.
+        f_blk.fill(0.0);
+        for (w, r) in rows.iter().enumerate() {
+            if let Some(r) = r {
+                for (s, fr) in r.f.chunks_exact(nc).enumerate() {
+                    for (j, &fj) in fr.iter().enumerate() {
+                        f_blk[(s * nc + j) * L + w] = fj;
                     }
                 }
             }
+        }
+        for step in first..=end {
+            let s = step - first;
+            x[(m2 + nc) * L..(m2 + 2 * nc) * L]
+                .copy_from_slice(&f_blk[s * nc * L..(s + 1) * nc * L]);
             step_product(n, ld, pe, &x, &mut q1);
             // Newmark's update of every DOF of every lane, and which lanes left the bounds.
             let bad = update_lanes(n, &a, limit, &mut x, &mut acc, &q1);
@@ -324,6 +336,9 @@ fn step_lanes(
                     next_end = next_end_of(&active, &run_to);
                     for k in 0..m2 + 2 * nc {
                         x[k * L + w] = 0.0;
+                    }
+                    for v in f_blk[(s + 1) * nc * L..].iter_mut().skip(w).step_by(L) {
+                        *v = 0.0;
                     }
                     for i in 0..n {
                         acc[i * L + w] = 0.0;
@@ -473,13 +488,14 @@ impl Lane<'_> {
     }
 }
 
-/// q₁ = [A | B | S₀ | S]·X for a block: `ps` column-major with leading dimension `ld`, `x` (2n + 2nc)
+/// q₁ = [A | B | S₀ | S]·X for a block: `ps` column-major with leading dimension `ld` (each value four
+/// times), `x` (2n + 2nc)
 /// rows of LANES values, `q1` n rows of LANES values. Each lane is summed column by column with a
 /// separate multiply and add, from 0, then added to 0 — the single run's product
 /// ([`VehicleStepper::equilibrium_step`]), so a lane equals its single pass bit for bit. Only the n
 /// rows of the vehicle are computed (tiles of 4 rows, then the 1–3 left).
 #[inline(always)]
-fn step_product(n: usize, ld: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
+fn step_product(n: usize, ld: usize, ps: &[[f64; 4]], x: &[f64], q1: &mut [f64]) {
     let mut i0 = 0;
     while i0 + 4 <= n {
         product_rows::<4>(ld, i0, ps, x, q1);
@@ -495,15 +511,15 @@ fn step_product(n: usize, ld: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
 
 /// Rows i0..i0 + R of [`step_product`]: R × LANES accumulators, each x row loaded once.
 #[inline(always)]
-fn product_rows<const R: usize>(ld: usize, i0: usize, ps: &[f64], x: &[f64], q1: &mut [f64]) {
+fn product_rows<const R: usize>(ld: usize, i0: usize, ps: &[[f64; 4]], x: &[f64], q1: &mut [f64]) {
     const L: usize = LANES;
     let mut acc = [[0.0f64; L]; R];
     for (col, xk) in ps.chunks_exact(ld).zip(x.chunks_exact(L)) {
-        let p: &[f64; R] = col[i0..i0 + R].try_into().expect("R rows");
+        let p: &[[f64; 4]; R] = col[i0..i0 + R].try_into().expect("R rows");
         let xk: &[f64; L] = xk.try_into().expect("chunks_exact yields LANES values");
         for r in 0..R {
             for w in 0..L {
-                acc[r][w] += p[r] * xk[w];
+                acc[r][w] += p[r][w % 4] * xk[w];
             }
         }
     }
