@@ -153,3 +153,11 @@ def test_full_road_run_writes_the_pavement_figure_and_a_vtu_series(tmp_path, cap
     sets = ET.parse(vtu / "road.pvd").getroot().find("Collection").findall("DataSet")
     assert [d.get("file") for d in sets] == [f"road_{s:06d}.vtu" for s in range(0, 601, 100)]
     assert any(line.endswith("road.pvd (7 time steps)") for line in err)
+
+
+def test_version_names_the_core_and_the_heap_thresholds(capsys):
+    assert main(["--version"]) == 0
+    out = capsys.readouterr().out
+    info = hbr.build_info()
+    assert out.startswith(f"hbr {info['hbr']} (core: faer {info['faer']}")
+    assert out.rstrip().endswith(f"; glibc heap thresholds: {info['allocator']})")

@@ -22,8 +22,8 @@ def _version_text() -> str:
     import hbr
 
     info = hbr.build_info()
-    core = ", ".join(f"{k} {v}" for k, v in info.items() if k != "hbr")
-    return f"hbr {info['hbr']} (core: {core})"
+    core = ", ".join(f"{k} {v}" for k, v in info.items() if k not in ("hbr", "allocator"))
+    return f"hbr {info['hbr']} (core: {core}; glibc heap thresholds: {info['allocator']})"
 
 
 def build_parser() -> argparse.ArgumentParser:
