@@ -75,11 +75,13 @@ def _machine(m: dict) -> str:
     return text
 
 
-def _run_order(path: Path) -> tuple[str, str]:
-    """Files by the date in their name (``<what>_<YYYY-MM-DD>_...``), then by name: the newest run of an
-    entry wins whatever file its runner wrote it to."""
+def _run_order(path: Path) -> tuple[str, list[str | int]]:
+    """Files by the date in their name (``<what>_<YYYY-MM-DD>_...``), then by name with its numbers
+    compared as numbers (a later session's ``_s10`` after ``_s9b``): the newest run of an entry wins
+    whatever file its runner wrote it to."""
     found = re.search(r"_(\d{4}-\d{2}-\d{2})(?:_|\.json$)", path.name)
-    return (found.group(1) if found else "", path.name)
+    parts = re.split(r"(\d+)", path.name)  # text, number, text, ...: like types at like places
+    return (found.group(1) if found else "", [int(p) if i % 2 else p for i, p in enumerate(parts)])
 
 
 def collect(results: Path = RESULTS) -> dict[str, tuple[str, dict, dict]]:

@@ -76,3 +76,19 @@ def test_the_newest_run_wins_whatever_its_file_is_named(tmp_path):
         (tmp_path / name).write_text(json.dumps({"machine": machine, "quick": False, "results": results}))
     row = table.table(tmp_path).split("| `coupled_step_vs_solve` |")[1].splitlines()[0]
     assert "1.25×" in row and "coupled_2026-02-01_quiet_full.json" in row
+
+
+def test_a_later_session_suffix_wins_on_the_same_day(tmp_path):
+    """Same date: "_s10" is newer than "_s9b" and "_s8" (numbers compared as numbers, not as text)."""
+    table = _table_module()
+    machine = {"cpu": "c", "cores": 2, "read_bandwidth_GBps": 1.0}
+    for name, value in (
+        ("rigid_2026-03-01_quiet_s10.json", 3.5),
+        ("rigid_2026-03-01_quiet_s9b.json", 2.5),
+        ("rigid_2026-03-01_quiet_s8.json", 1.5),
+        ("rigid_2026-03-01_quiet.json", 0.5),
+    ):
+        results = {"mc_rigid_vs_numpy_batched": {"value": value, "unit": "x"}}
+        (tmp_path / name).write_text(json.dumps({"machine": machine, "quick": False, "results": results}))
+    row = table.table(tmp_path).split("| `mc_rigid_vs_numpy_batched` |")[1].splitlines()[0]
+    assert "3.5×" in row and "rigid_2026-03-01_quiet_s10.json" in row
