@@ -204,7 +204,7 @@ fn step_lanes(
     let (n, nc) = (st.n, st.nc);
     let (ld, pe) = st.equilibrium_step_matrix();
     // Each coefficient stored four times (one AVX2 register): the product loads it whole instead of
-    // broadcasting it, which on this machine's cores takes an FP-pipe shuffle per use.
+    // broadcasting it from memory (3-10 % less time per run-step measured, docs/performance.md).
     let pe: Vec<[f64; 4]> = pe.iter().map(|&v| [v; 4]).collect();
     let pe = &pe[..];
     let m2 = 2 * n;
@@ -489,9 +489,8 @@ impl Lane<'_> {
 }
 
 /// q₁ = [A | B | S₀ | S]·X for a block: `ps` column-major with leading dimension `ld` (each value four
-/// times), `x` (2n + 2nc)
-/// rows of LANES values, `q1` n rows of LANES values. Each lane is summed column by column with a
-/// separate multiply and add, from 0, then added to 0 — the single run's product
+/// times), `x` (2n + 2nc) rows of LANES values, `q1` n rows of LANES values. Each lane is summed column
+/// by column with a separate multiply and add, from 0, then added to 0 — the single run's product
 /// ([`VehicleStepper::equilibrium_step`]), so a lane equals its single pass bit for bit. Only the n
 /// rows of the vehicle are computed (tiles of 4 rows, then the 1–3 left).
 #[inline(always)]
