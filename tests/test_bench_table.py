@@ -63,32 +63,31 @@ def test_each_entry_comes_from_the_newest_file_holding_it(tmp_path):
         table.render("no markers here", text)
 
 
+def _row_of_runs(tmp_path, entry: str, runs: tuple[tuple[str, float], ...]) -> str:
+    """The table row of ``entry`` when each (file name, value) of ``runs`` is a full-mode results file."""
+    table = _table_module()
+    machine = {"cpu": "c", "cores": 2, "read_bandwidth_GBps": 1.0}
+    for name, value in runs:
+        results = {entry: {"value": value, "unit": "x"}}
+        (tmp_path / name).write_text(json.dumps({"machine": machine, "quick": False, "results": results}))
+    return table.table(tmp_path).split(f"| `{entry}` |")[1].splitlines()[0]
+
+
 def test_the_newest_run_wins_whatever_its_file_is_named(tmp_path):
     """Files are ordered by the date in their name, not alphabetically: an entry measured again by
     another runner invocation ("coupled_..." sorts before "fe_step_...") shows its newer value."""
-    table = _table_module()
-    machine = {"cpu": "c", "cores": 2, "read_bandwidth_GBps": 1.0}
-    for name, value in (
-        ("fe_step_2026-01-01_quiet_full.json", 1.13),
-        ("coupled_2026-02-01_quiet_full.json", 1.25),
-    ):
-        results = {"coupled_step_vs_solve": {"value": value, "unit": "x"}}
-        (tmp_path / name).write_text(json.dumps({"machine": machine, "quick": False, "results": results}))
-    row = table.table(tmp_path).split("| `coupled_step_vs_solve` |")[1].splitlines()[0]
+    runs = (("fe_step_2026-01-01_quiet_full.json", 1.13), ("coupled_2026-02-01_quiet_full.json", 1.25))
+    row = _row_of_runs(tmp_path, "coupled_step_vs_solve", runs)
     assert "1.25×" in row and "coupled_2026-02-01_quiet_full.json" in row
 
 
 def test_a_later_session_suffix_wins_on_the_same_day(tmp_path):
     """Same date: "_s10" is newer than "_s9b" and "_s8" (numbers compared as numbers, not as text)."""
-    table = _table_module()
-    machine = {"cpu": "c", "cores": 2, "read_bandwidth_GBps": 1.0}
-    for name, value in (
+    runs = (
         ("rigid_2026-03-01_quiet_s10.json", 3.5),
         ("rigid_2026-03-01_quiet_s9b.json", 2.5),
         ("rigid_2026-03-01_quiet_s8.json", 1.5),
         ("rigid_2026-03-01_quiet.json", 0.5),
-    ):
-        results = {"mc_rigid_vs_numpy_batched": {"value": value, "unit": "x"}}
-        (tmp_path / name).write_text(json.dumps({"machine": machine, "quick": False, "results": results}))
-    row = table.table(tmp_path).split("| `mc_rigid_vs_numpy_batched` |")[1].splitlines()[0]
+    )
+    row = _row_of_runs(tmp_path, "mc_rigid_vs_numpy_batched", runs)
     assert "3.5×" in row and "rigid_2026-03-01_quiet_s10.json" in row
