@@ -75,3 +75,24 @@ def test_rows_of_records_of_different_lengths_keep_their_own_duration_and_sickne
     assert rows["long"]["motion_sickness_evaluated"] and rows["long"]["motion_sickness_reliable"]
     assert rows["long"]["msdv_z_m_s1_5"] > 0.0 and list(rows["short"]) == list(rows["long"])
     assert rows["short"]["exposure_s"] == rows["long"]["exposure_s"] == pytest.approx(61.0)
+
+
+def test_rows_of_many_records_equal_rows_record_by_record():
+    from hbr.comfort.jobs import STACK_SAMPLES
+
+    # 40 records of three passengers, 20 s at 500 Hz: 120 z rows of 10^4 samples, more than one stack,
+    # each row longer than numpy's 8192-sample buffers (sums whose order could depend on the stack).
+    assert 120 * 10_000 > STACK_SAMPLES
+
+    def passengers(seed):
+        return {k: _signals(seed + j, seconds=20.0) for j, k in enumerate("abc")}
+
+    records = [(passengers(3 * r), passengers(1000 + 3 * r)) for r in range(40)]
+    records[5] = (None, records[5][1])
+    many = c.metric_rows_many(records, FS)
+    assert many == [c.metric_rows(human, seat, FS) for human, seat in records]
+    assert c.metric_rows_many(records[:3], FS, exact=True) == [
+        c.metric_rows(human, seat, FS, exact=True) for human, seat in records[:3]
+    ]
+    with pytest.raises(ValueError, match=r"human must name the same passengers .*\(record 1\)"):
+        c.metric_rows_many([records[0], ({"x": records[1][1]["a"]}, records[1][1])], FS)

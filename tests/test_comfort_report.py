@@ -322,3 +322,33 @@ def test_health_values_must_be_finite_and_named():
     # a valid assessment: A(8) = k·a_w·√(T/8 h) with k_z = 1
     h = c.health_assessment({"z": 0.5}, {"z": 1.0}, 10.0, 2 * 3600.0)
     assert h.a8 == pytest.approx(0.5 * 0.5)
+
+
+def test_evaluate_many_equals_evaluate_set_by_set(signals):
+    rng = np.random.default_rng(11)
+    n = int(12 * FS)
+    short = {f"p{k}": {ax: 0.4 * rng.standard_normal(n) for ax in ("z", "roll", "pitch")} for k in range(3)}
+    shared = {
+        "q": {
+            "z": signals["front"]["z"],
+            "roll": signals["front"]["roll"],
+            "pitch": 0.5 * signals["front"]["pitch"],
+        }
+    }
+    # Sets of different lengths (each its own default exposure and Annex D choice), one sharing arrays
+    # with another set (weighted once), twelve 12 s passengers in one stack of rows.
+    sets = [
+        signals,
+        short,
+        shared,
+        {k: {ax: x[::-1].copy() for ax, x in s.items()} for k, s in short.items()},
+    ]
+    for kw in ({}, {"exposure_s": 3600.0, "motion_sickness": True}, {"exact": True}, {"methods": "iso2631"}):
+        many = c.evaluate_many(sets, FS, **kw)
+        assert [r.to_dict() for r in many] == [c.evaluate(s, FS, **kw).to_dict() for s in sets], kw
+    assert [r.exposure_s for r in c.evaluate_many(sets, FS)] == [60.0, 12.0, 60.0, 12.0]
+    assert c.evaluate_many([], FS) == []
+    with pytest.raises(ValueError, match=r"non-empty mapping .*\(set 1\)"):
+        c.evaluate_many([signals, {}], FS)
+    with pytest.raises(ValueError, match=r"passenger 'p' lacks roll, pitch \(set 1\)"):
+        c.evaluate_many([signals, {"p": {"z": signals["front"]["z"]}}], FS)

@@ -404,23 +404,40 @@ def _metrics_of_histories(
     threads: int = 1,
 ) -> dict[str, dict[str, float | int | bool | str]]:
     """:meth:`Result.metrics` of a pass's passenger histories (arguments as in :func:`_comfort_signals`):
-    what a Result with these histories returns, for callers that keep no whole Result
-    (:func:`hbr.simulation.batch_metrics`)."""
+    what a Result with these histories returns, for callers that keep no whole Result."""
+    args = (seats, humans, seat_positions, n, eval_start, dt, scenario)
+    return _metrics_of_many_histories([args], exact=exact, motion_sickness=motion_sickness, threads=threads)[
+        0
+    ]
+
+
+def _metrics_of_many_histories(
+    passes: list[tuple], *, exact: bool = False, motion_sickness: bool | None = None, threads: int = 1
+) -> list[dict[str, dict[str, float | int | bool | str]]]:
+    """``[_metrics_of_histories(*p, ...) for p in passes]``, bit for bit, the comfort of all the passes
+    (sampled at one dt) weighted and measured together (:func:`hbr.comfort.metric_rows_many`): what a
+    Monte Carlo batch keeps of its passes (:func:`hbr.simulation.batch_metrics`)."""
     from hbr import comfort
 
-    args = (seats, humans, n, eval_start, dt, scenario)
-    rows = comfort.metric_rows(
-        _comfort_signals(*args, "human"),
-        _comfort_signals(*args, "seat"),
-        1.0 / dt,
-        exact=exact,
-        motion_sickness=motion_sickness,
-        threads=threads,
+    if not passes:
+        return []
+    dt = passes[0][5]
+    if any(p[5] != dt for p in passes):
+        raise ValueError(f"the passes are sampled at different dt ({sorted({p[5] for p in passes})} s)")
+    records = []
+    for seats, humans, _, n, eval_start, p_dt, scenario in passes:
+        args = (seats, humans, n, eval_start, p_dt, scenario)
+        records.append((_comfort_signals(*args, "human"), _comfort_signals(*args, "seat")))
+    rows_of = comfort.metric_rows_many(
+        records, 1.0 / dt, exact=exact, motion_sickness=motion_sickness, threads=threads
     )
-    out: dict[str, dict[str, float | int | bool | str]] = {}
-    for name, row in rows.items():
-        pos = seat_positions[name]
-        out[name] = {"seat_x_m": float(pos["x"]), "seat_y_m": float(pos["y"]), **row}
+    out = []
+    for (_, _, seat_positions, *_), rows in zip(passes, rows_of, strict=True):
+        one: dict[str, dict[str, float | int | bool | str]] = {}
+        for name, row in rows.items():
+            pos = seat_positions[name]
+            one[name] = {"seat_x_m": float(pos["x"]), "seat_y_m": float(pos["y"]), **row}
+        out.append(one)
     return out
 
 

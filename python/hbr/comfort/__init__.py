@@ -5,9 +5,10 @@ guidance and Annex D motion sickness. SI units: m/s² (translation), rad/s² (ro
 Modules: ``frequency_weighting`` (W(f), exact weighting of sampled signals), ``metrics`` (a_w, running
 r.m.s., MTVV, VDV, crest factor), ``methods`` (factor sets, total value, the "paper" and "iso2631"
 methods), ``annex_c`` (reactions), ``annoyance`` (annoyance rate, δ inference, lognormal fit),
-``health`` (Annex B, Annex D), ``report`` (:func:`evaluate`), ``jobs`` (weighting and measuring an
-evaluation's signals: the reference and the fast path), ``passenger_rows`` (one flat row of scalars per
-passenger: :func:`passenger_metrics`, :func:`metric_rows`). See docs/comfort.md.
+``health`` (Annex B, Annex D), ``report`` (:func:`evaluate`; many at once: :func:`evaluate_many`),
+``jobs`` (weighting and measuring an evaluation's signals: the reference and the fast path),
+``passenger_rows`` (one flat row of scalars per passenger: :func:`passenger_metrics`,
+:func:`metric_rows`, :func:`metric_rows_many`). See docs/comfort.md.
 """
 
 from __future__ import annotations
@@ -55,8 +56,8 @@ from hbr.comfort.metrics import (
     vdv,
     weighted_rms,
 )
-from hbr.comfort.passenger_rows import metric_rows, passenger_metrics
-from hbr.comfort.report import ComfortReport, MethodResult, PassengerReport, evaluate
+from hbr.comfort.passenger_rows import metric_rows, metric_rows_many, passenger_metrics
+from hbr.comfort.report import ComfortReport, MethodResult, PassengerReport, evaluate, evaluate_many
 
 __all__ = [
     "ANNEX_C",
@@ -87,12 +88,14 @@ __all__ = [
     "apply_weightings",
     "crest_factor",
     "evaluate",
+    "evaluate_many",
     "get_method",
     "health_assessment",
     "infer_delta",
     "kernel_response",
     "lognormal_fit",
     "metric_rows",
+    "metric_rows_many",
     "motion_sickness",
     "msdv",
     "mtvv",

@@ -12,12 +12,18 @@ import numpy as np
 from hbr.comfort.frequency_weighting import apply_weighting, apply_weightings
 from hbr.comfort.metrics import ROW_STACK_MAX, SignalMetrics, _metrics_of_weighted, _metrics_of_weighted_rows
 
-#: One job: (passenger, axis, weighting name or None for the unweighted signal).
-Job = tuple[str, str, "str | None"]
+#: One job: (passenger, axis, weighting name or None for the unweighted signal); a passenger is any
+#: hashable key (:func:`hbr.comfort.report.evaluate_many` keys them by (set, name)).
+Job = tuple[object, str, "str | None"]
+
+#: At most this many samples in one stack of rows (2 MB of float64, its spectra twice that): rows of 10^4
+#: samples measured 0.64 ms a row weighted and measured in stacks of 3, 0.50-0.53 ms in stacks of 12-24
+#: and no faster at 48 (2026-12-24); the cap also bounds the memory of a large batch.
+STACK_SAMPLES = 1 << 18
 
 
 def run_exact(
-    jobs: list[Job], prepared: dict[str, dict[str, np.ndarray]], fs: float, tau: float, running: str,
+    jobs: list[Job], prepared: dict[object, dict[str, np.ndarray]], fs: float, tau: float, running: str,
     threads: int,
 ) -> dict[Job, SignalMetrics | np.ndarray]:  # fmt: skip
     """The reference: every job weighted on its own by overlap-save and measured on its own."""
@@ -37,7 +43,7 @@ def run_exact(
 
 
 def run_fast(
-    jobs: list[Job], prepared: dict[str, dict[str, np.ndarray]], fs: float, tau: float, running: str,
+    jobs: list[Job], prepared: dict[object, dict[str, np.ndarray]], fs: float, tau: float, running: str,
     threads: int,
 ) -> dict[Job, SignalMetrics | np.ndarray]:  # fmt: skip
     """The same results: identical signals (a bus's roll and pitch are every passenger's) weighted once,
@@ -45,7 +51,7 @@ def run_fast(
     and measured row-vectorised."""
     unique: list[np.ndarray] = []
     by_fingerprint: dict[tuple[int, float, float, float], list[int]] = {}
-    uid: dict[tuple[str, str], int] = {}
+    uid: dict[tuple[object, str], int] = {}
     needs: dict[int, set[str | None]] = {}
     for name, ax, w in jobs:
         if (name, ax) not in uid:
@@ -65,8 +71,10 @@ def run_fast(
     results: dict[tuple[int, str | None], SignalMetrics | np.ndarray] = {}
     for (n, ws), uids in groups.items():
         names = sorted(w for w in ws if w is not None)
-        # Long rows one at a time (no stacked copies of hour-long records), short ones stacked.
-        for batch in [uids] if n <= ROW_STACK_MAX else [[u] for u in uids]:
+        # Long rows one at a time (no stacked copies of hour-long records), short ones stacked, up to
+        # STACK_SAMPLES per stack.
+        per = max(1, STACK_SAMPLES // n) if n <= ROW_STACK_MAX else 1
+        for batch in (uids[k : k + per] for k in range(0, len(uids), per)):
             x = np.stack([unique[u] for u in batch]) if len(batch) > 1 else unique[batch[0]][None, :]
             weighted: dict[str | None, np.ndarray] = {None: x}
             if names:

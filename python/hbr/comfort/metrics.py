@@ -252,7 +252,10 @@ def _metrics_of_weighted_rows(
     else:
         x2 = x * x
         ms = np.mean(x2, axis=-1)
-        v = (np.einsum("ij,ij->i", x2, x2) / fs) ** 0.25
+        # Summed row by row (pairwise, as np.mean): einsum's buffered loop sums rows longer than its
+        # 8192-sample buffer in an order that depends on how many rows are stacked, and a row's metrics
+        # must not depend on the rows it is stacked with (evaluate_many stacks across passes).
+        v = (np.add.reduce(x2 * x2, axis=-1) / fs) ** 0.25
         peak = np.sqrt(np.max(x2, axis=-1))
         if running == "linear":
             c = np.cumsum(x2, axis=-1)

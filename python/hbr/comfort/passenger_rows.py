@@ -30,13 +30,13 @@ with the same signals) has the same keys.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from functools import lru_cache
 
 from hbr.comfort.annoyance import DELTA
-from hbr.comfort.report import ComfortReport, MethodResult, evaluate
+from hbr.comfort.report import ComfortReport, MethodResult, evaluate_many
 
-__all__ = ["metric_rows", "passenger_metrics"]
+__all__ = ["metric_rows", "metric_rows_many", "passenger_metrics"]
 
 _ROTATIONS = ("roll", "pitch", "yaw")
 
@@ -122,24 +122,47 @@ def metric_rows(
     may differ in length between passengers (each row has its own ``duration_s`` and motion sickness
     choice); the default ``exposure_s`` is then the longest record of the call, so give ``exposure_s``
     when the rows are to be compared as daily exposures."""
-    if human is not None and (not isinstance(human, Mapping) or set(human) != set(seat)):
-        got = sorted(human) if isinstance(human, Mapping) else type(human).__name__
-        raise ValueError(
-            f"human must name the same passengers as seat ({sorted(seat)}), got {got}"
-            if isinstance(seat, Mapping)
-            else "seat must be a mapping {passenger: {axis: acceleration array}}"
-        )
+    options = dict(exact=exact, motion_sickness=motion_sickness, exposure_s=exposure_s, delta=delta, tau=tau)
+    return metric_rows_many([(human, seat)], fs, running=running, threads=threads, **options)[0]  # type: ignore[arg-type]
+
+
+def metric_rows_many(
+    records: Iterable[tuple[Mapping[str, Mapping[str, object]] | None, Mapping[str, Mapping[str, object]]]],
+    fs: float,
+    *,
+    exact: bool = False,
+    motion_sickness: bool | None = None,
+    exposure_s: float | None = None,
+    delta: float = DELTA,
+    tau: float = 1.0,
+    running: str = "linear",
+    threads: int = 1,
+) -> list[dict[str, dict[str, float | bool | str]]]:
+    """``[metric_rows(human, seat, fs, ...) for human, seat in records]``, the same rows bit for bit, the
+    signals of all the records weighted and measured together (:func:`hbr.comfort.evaluate_many`): what
+    a Monte Carlo batch of passes spends least on. Each record keeps its own default exposure."""
+    records = list(records)
+    for i, (human, seat) in enumerate(records):
+        if human is not None and (not isinstance(human, Mapping) or set(human) != set(seat)):
+            got = sorted(human) if isinstance(human, Mapping) else type(human).__name__
+            where = f" (record {i})" if len(records) > 1 else ""
+            raise ValueError(
+                f"human must name the same passengers as seat ({sorted(seat)}), got {got}{where}"
+                if isinstance(seat, Mapping)
+                else f"seat must be a mapping {{passenger: {{axis: acceleration array}}}}{where}"
+            )
     common = dict(exposure_s=exposure_s, delta=delta, tau=tau, running=running, exact=exact, threads=threads)
-    iso = evaluate(seat, fs, methods=("iso2631",), motion_sickness=motion_sickness, **common)  # type: ignore[arg-type]
-    paper = evaluate(
-        seat if human is None else human,
+    seats = [seat for _, seat in records]
+    iso = evaluate_many(seats, fs, methods=("iso2631",), motion_sickness=motion_sickness, **common)  # type: ignore[arg-type]
+    paper = evaluate_many(
+        [seat if human is None else human for human, seat in records],
         fs,
         methods=("paper",),
         health=False,
         motion_sickness=False,
         **common,  # type: ignore[arg-type]
     )
-    return _rows(paper, iso, exact)
+    return [_rows(p, s, exact) for p, s in zip(paper, iso, strict=True)]
 
 
 def passenger_metrics(

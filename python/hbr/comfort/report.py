@@ -31,7 +31,7 @@ from hbr.comfort.jobs import run_exact, run_fast
 from hbr.comfort.methods import AXES, Method, get_method
 from hbr.comfort.metrics import CREST_FACTOR_LIMIT, RUNNING_METHODS, SignalMetrics, _check_tau
 
-__all__ = ["ComfortReport", "MethodResult", "PassengerReport", "evaluate"]
+__all__ = ["ComfortReport", "MethodResult", "PassengerReport", "evaluate", "evaluate_many"]
 
 
 @dataclass(frozen=True)
@@ -268,6 +268,40 @@ def evaluate(
     metrics of all signals together (the same numbers to ~1e-13 relative). ``threads``: workers for the
     FFTs (default 1: no thread is started).
     """
+    return evaluate_many(
+        [signals],
+        fs,
+        methods,
+        exposure_s=exposure_s,
+        delta=delta,
+        tau=tau,
+        running=running,
+        health=health,
+        motion_sickness=motion_sickness,
+        exact=exact,
+        threads=threads,
+    )[0]
+
+
+def evaluate_many(
+    signal_sets: Iterable[Mapping[str, Mapping[str, object]]],
+    fs: float,
+    methods: Iterable[str] = ("paper", "iso2631"),
+    exposure_s: float | None = None,
+    delta: float = DELTA,
+    tau: float = 1.0,
+    running: str = "linear",
+    health: bool = True,
+    motion_sickness: bool | None = None,
+    exact: bool = False,
+    threads: int = 1,
+) -> list[ComfortReport]:
+    """``[evaluate(s, fs, ...) for s in signal_sets]``, the same reports bit for bit, with the signals of
+    all the sets weighted and measured together: signals of one length are stacked across the sets (one
+    FFT and one vectorised measurement per stack, not per set), which is what many short evaluations —
+    the passes of a Monte Carlo campaign — spend most of their time on otherwise. Each set is its own
+    evaluation (its own default exposure, its own passengers); the options are :func:`evaluate`'s and
+    apply to every set. A bad set is refused (ValueError naming the set) before any work."""
     fs = check_fs(fs)
     threads = check.integer("threads", threads, lo=1)
     if isinstance(methods, str):
@@ -278,58 +312,68 @@ def evaluate(
     if running not in RUNNING_METHODS:
         raise ValueError(f"running must be one of {', '.join(map(repr, RUNNING_METHODS))}; got {running!r}")
     tau = _check_tau(tau)
-    if not isinstance(signals, Mapping) or not signals:
-        raise ValueError("signals must be a non-empty mapping {passenger: {axis: acceleration array}}")
     _check_delta(delta)
     if exposure_s is not None:
         a8(1.0, exposure_s)  # validates the exposure before any work
-
-    prepared = {str(name): _passenger_signals(str(name), axes, fs, tau) for name, axes in signals.items()}
-    durations = {x.size / fs for sig in prepared.values() for x in sig.values()}
-    duration = max(durations)
-    exposure = duration if exposure_s is None else float(exposure_s)
+    sets = list(signal_sets)
+    # A passenger of set i is (i, name) below: the sets share one pool of weighting and measuring jobs.
+    prepared: dict[tuple[int, str], dict[str, np.ndarray]] = {}
+    durations: list[float] = []
+    for i, signals in enumerate(sets):
+        if not isinstance(signals, Mapping) or not signals:
+            where = f" (set {i})" if len(sets) > 1 else ""
+            raise ValueError(
+                f"signals must be a non-empty mapping {{passenger: {{axis: acceleration array}}}}{where}"
+            )
+        mine = {str(name): _passenger_signals(str(name), axes, fs, tau) for name, axes in signals.items()}
+        prepared.update(((i, name), sig) for name, sig in mine.items())
+        durations.append(max(x.size / fs for sig in mine.values() for x in sig.values()))
+    if not sets:
+        return []
+    exposures = [d if exposure_s is None else float(exposure_s) for d in durations]
 
     # Annex D per passenger, by the length of its own record.
     ms_choice = {
-        name: _motion_sickness_choice(motion_sickness, _length(sig, fs)) for name, sig in prepared.items()
+        key: _motion_sickness_choice(motion_sickness, _length(sig, fs)) for key, sig in prepared.items()
     }
     # Every (passenger, axis, weighting) is weighted once and measured once.
-    jobs: dict[tuple[str, str, str | None], None] = {}
-    for name, sig in prepared.items():
+    jobs: dict[tuple[tuple[int, str], str, str | None], None] = {}
+    for key, sig in prepared.items():
         for m in method_objs:
             missing = [ax for ax in m.required if ax not in sig]
             if missing:
                 raise ValueError(
-                    f"method {m.name!r} needs axes {', '.join(m.required)}; passenger {name!r} lacks "
-                    f"{', '.join(missing)}"
+                    f"method {m.name!r} needs axes {', '.join(m.required)}; passenger {key[1]!r} lacks "
+                    f"{', '.join(missing)}" + (f" (set {key[0]})" if len(sets) > 1 else "")
                 )
             for ax in sig:
                 if ax in m.weightings:
-                    jobs[(name, ax, m.weightings[ax])] = None
+                    jobs[(key, ax, m.weightings[ax])] = None
         if health:
             for ax in ("x", "y", "z"):
                 if ax in sig:
-                    jobs[(name, ax, "Wd" if ax != "z" else "Wk")] = None
-        if ms_choice[name][0] and "z" in sig:
-            jobs[(name, "z", "Wf")] = None
+                    jobs[(key, ax, "Wd" if ax != "z" else "Wk")] = None
+        if ms_choice[key][0] and "z" in sig:
+            jobs[(key, "z", "Wf")] = None
     run = run_exact if exact else run_fast
-    done = run(list(jobs), prepared, fs, tau, running, threads)
+    done = run(list(jobs), prepared, fs, tau, running, threads)  # type: ignore[arg-type]
 
-    def total(name: str, m: Method) -> float:
-        sig = prepared[name]
-        terms = [(m.factor(ax) * done[(name, ax, w)].a_w) ** 2 for ax, w in m.weightings.items() if ax in sig]  # type: ignore[union-attr]
+    def total(key: tuple[int, str], m: Method) -> float:
+        sig = prepared[key]
+        terms = [(m.factor(ax) * done[(key, ax, w)].a_w) ** 2 for ax, w in m.weightings.items() if ax in sig]  # type: ignore[union-attr,index]
         return float(np.sqrt(sum(terms)))
 
-    a_vs = {(name, m.name): total(name, m) for name in prepared for m in method_objs}
+    a_vs = {(key, m.name): total(key, m) for key in prepared for m in method_objs}
     # One vectorised call for all the annoyance rates (its scalar overhead dominates otherwise).
     annoyance = dict(zip(a_vs, map(float, annoyance_rate(np.array(list(a_vs.values())), delta)), strict=True))
-    passengers: dict[str, PassengerReport] = {}
-    for name, sig in prepared.items():
+    passengers: list[dict[str, PassengerReport]] = [{} for _ in sets]
+    for key, sig in prepared.items():
+        i, name = key
         results: dict[str, MethodResult] = {}
         for m in method_objs:
-            axes = {ax: done[(name, ax, m.weightings[ax])] for ax in sig if ax in m.weightings}
+            axes = {ax: done[(key, ax, m.weightings[ax])] for ax in sig if ax in m.weightings}  # type: ignore[index]
             factors = {ax: m.factor(ax) for ax in axes}
-            a_v = a_vs[(name, m.name)]
+            a_v = a_vs[(key, m.name)]
             vdv_total = float(sum((factors[ax] * s.vdv) ** 4 for ax, s in axes.items()) ** 0.25)  # type: ignore[union-attr]
             results[m.name] = MethodResult(
                 method=m.name,
@@ -340,42 +384,47 @@ def evaluate(
                 a_v=a_v,
                 vdv_total=vdv_total,
                 reactions=reactions(a_v),  # type: ignore[arg-type]
-                annoyance_rate=annoyance[(name, m.name)],
+                annoyance_rate=annoyance[(key, m.name)],
                 delta=float(delta),
                 ignored_axes=[ax for ax in sig if ax not in m.weightings],
             )
         h = None
         seat = [ax for ax in ("x", "y", "z") if ax in sig]
         if health and seat:
-            hm = {ax: done[(name, ax, "Wd" if ax != "z" else "Wk")] for ax in seat}
+            hm = {ax: done[(key, ax, "Wd" if ax != "z" else "Wk")] for ax in seat}  # type: ignore[index]
             h = health_assessment(
                 {ax: s.a_w for ax, s in hm.items()},  # type: ignore[union-attr]
                 {ax: s.vdv for ax, s in hm.items()},  # type: ignore[union-attr]
                 sig[seat[0]].size / fs,
-                exposure,
+                exposures[i],
             )
         ms = None
-        if ms_choice[name][0] and "z" in sig:
-            ms = _motion_sickness(done[(name, "z", "Wf")], fs, exposure)  # type: ignore[arg-type]
-        passengers[name] = PassengerReport(
+        if ms_choice[key][0] and "z" in sig:
+            ms = _motion_sickness(done[(key, "z", "Wf")], fs, exposures[i])  # type: ignore[arg-type,index]
+        passengers[i][name] = PassengerReport(
             name=name,
             results=results,
             health=h,
             motion_sickness=ms,
             duration_s=_length(sig, fs),
-            motion_sickness_note=ms_choice[name][1],
+            motion_sickness_note=ms_choice[key][1],
         )
-    notes = sorted({note for _, note in ms_choice.values()})
-    return ComfortReport(
-        fs=fs,
-        duration_s=duration,
-        exposure_s=exposure,
-        methods=tuple(m.name for m in method_objs),
-        tau=tau,
-        running=running,
-        passengers=passengers,
-        motion_sickness_note=notes[0] if len(notes) == 1 else "per passenger: " + " | ".join(notes),
-    )
+    reports = []
+    for i, mine in enumerate(passengers):
+        notes = sorted({p.motion_sickness_note for p in mine.values()})
+        reports.append(
+            ComfortReport(
+                fs=fs,
+                duration_s=durations[i],
+                exposure_s=exposures[i],
+                methods=tuple(m.name for m in method_objs),
+                tau=tau,
+                running=running,
+                passengers=mine,
+                motion_sickness_note=notes[0] if len(notes) == 1 else "per passenger: " + " | ".join(notes),
+            )
+        )
+    return reports
 
 
 def _length(sig: dict[str, np.ndarray], fs: float) -> float:

@@ -10,7 +10,7 @@ import numpy as np
 
 from hbr import _core
 from hbr import _validate as check
-from hbr.result import Result, _metrics_of_histories
+from hbr.result import Result, _metrics_of_histories, _metrics_of_many_histories
 from hbr.scenario import Scenario
 from hbr.simulation.initial_state import _initial_state
 from hbr.simulation.outputs import _eval_start, _passenger_histories, _result
@@ -41,8 +41,11 @@ def simulate_batch(
         info = {"iterations": np.zeros(place.n_steps + 1, np.uint64)}
         return _result(scenarios[i], system, res, info, place, None, np.zeros(len(system.contact_dof)))
 
+    def finish(done: list[tuple[_Member, dict]]) -> list:
+        return [_attempt(named, i, system, place, res) for (i, system, place, _), res in done]
+
     return _lockstep(
-        scenarios, systems, threads, "all", lambda sc, system: simulate(sc, system=system), named
+        scenarios, systems, threads, "all", lambda sc, system: simulate(sc, system=system), finish
     )
 
 
@@ -67,24 +70,32 @@ def batch_metrics(
     def alone(sc: Scenario, system: VehicleSystem) -> dict[str, dict[str, object]]:
         return simulate(sc, system=system).metrics(exact=exact, motion_sickness=motion_sickness)
 
-    def metrics(i: int, system: VehicleSystem, place: _Placement, res: dict) -> dict[str, dict[str, object]]:
-        sc = scenarios[i]
-        a = res["a"]
-        if not check.all_finite(a):  # simulate's Result.validate refuses it: let it say so
-            return alone(sc, system)
-        seats, humans, positions = _passenger_histories(system, a)
-        # dt as Result.dt forms it from t = arange(n) * sc.dt: t[1] - t[0] is sc.dt itself.
-        return _metrics_of_histories(
-            seats,
-            humans,
-            positions,
-            place.n_steps + 1,
-            _eval_start(sc),
-            float(sc.dt),
-            sc.to_dict(),
-            exact=exact,
-            motion_sickness=motion_sickness,
-        )
+    def metrics(done: list[tuple[_Member, dict]]) -> list:
+        out: list = [None] * len(done)
+        passes, where = [], []
+        for k, ((i, system, place, _), res) in enumerate(done):
+            sc, a = scenarios[i], res["a"]
+            if not check.all_finite(a):  # simulate's Result.validate refuses it: let it say so
+                out[k] = _attempt(alone, sc, system)
+                continue
+            try:
+                seats, humans, positions = _passenger_histories(system, a)
+            except Exception as exc:
+                out[k] = exc
+                continue
+            # dt as Result.dt forms it from t = arange(n) * sc.dt: t[1] - t[0] is sc.dt itself.
+            passes.append(
+                (seats, humans, positions, place.n_steps + 1, _eval_start(sc), float(sc.dt), sc.to_dict())
+            )
+            where.append(k)
+        options = dict(exact=exact, motion_sickness=motion_sickness)
+        try:  # the comfort of the whole group together ...
+            values = _metrics_of_many_histories(passes, **options)  # type: ignore[arg-type]
+        except Exception:  # ... unless one pass is refused: then each on its own, with its own error
+            values = [_attempt(_metrics_of_histories, *p, **options) for p in passes]
+        for k, value in zip(where, values, strict=True):
+            out[k] = value
+        return out
 
     return _lockstep(scenarios, systems, threads, "accelerations", alone, metrics)
 
@@ -95,11 +106,12 @@ def _lockstep(
     threads: int,
     record: str,
     alone: Callable[[Scenario, VehicleSystem], object],
-    finish: Callable[[int, VehicleSystem, _Placement, dict], object],
+    finish: Callable[[list[tuple[_Member, dict]]], list],
 ) -> list:
-    """Entry i: ``finish(i, system, placement, core output)`` of the rigid-road runs without loss of
-    contact, stepped together per (system, dt, beta, gamma) by the core keeping ``record``; ``alone(sc,
-    system)`` of the others; any exception either raises, returned in its place."""
+    """Entry i: for the rigid-road runs without loss of contact, stepped together per (system, dt, beta,
+    gamma) by the core keeping ``record``, its value of ``finish([(member, core output), ...])`` (one
+    value or exception per member of a group, in order); ``alone(sc, system)`` of the others; any
+    exception either raises, returned in its place."""
     scenarios = list(scenarios)
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
@@ -138,12 +150,20 @@ def _lockstep(
         got = _core.simulate_batch(
             core0, profiles, runs, sc0.dt, sc0.beta, sc0.gamma, threads=threads, record=record
         )
-        for (i, system, place, _), res in zip(members, got, strict=True):
+        done = []
+        for member, res in zip(members, got, strict=True):
             if isinstance(res, Exception):
-                out[i] = res
-                continue
-            try:
-                out[i] = finish(i, system, place, res)
-            except Exception as exc:
-                out[i] = exc
+                out[member[0]] = res
+            else:
+                done.append((member, res))
+        for (member, _), value in zip(done, finish(done), strict=True):
+            out[member[0]] = value
     return out
+
+
+def _attempt(f: Callable, *args, **kwargs) -> object:
+    """``f(*args, **kwargs)``, or the exception it raises."""
+    try:
+        return f(*args, **kwargs)
+    except Exception as exc:
+        return exc
