@@ -78,15 +78,17 @@ def batch_metrics(
             if not check.all_finite(a):  # simulate's Result.validate refuses it: let it say so
                 out[k] = _attempt(alone, sc, system)
                 continue
+            # Only the evaluated samples (after the lead-in) are formed: the rows are the same, row by row.
+            e = _eval_start(sc)
             try:
-                seats, humans, positions = _passenger_histories(system, a)
+                seats, humans, positions = _passenger_histories(system, a[e:])
             except Exception as exc:
                 out[k] = exc
                 continue
-            # dt as Result.dt forms it from t = arange(n) * sc.dt: t[1] - t[0] is sc.dt itself.
-            passes.append(
-                (seats, humans, positions, place.n_steps + 1, _eval_start(sc), float(sc.dt), sc.to_dict())
-            )
+            # dt as Result.dt forms it from t = arange(n) * sc.dt: t[1] - t[0] is sc.dt itself; the
+            # scenario's fields as Result.scenario holds them, for the messages.
+            for_messages = {"distance": sc.distance, "speed_kmh": sc.speed_kmh}
+            passes.append((seats, humans, positions, place.n_steps + 1 - e, 0, float(sc.dt), for_messages))
             where.append(k)
         options = dict(exact=exact, motion_sickness=motion_sickness)
         try:  # the comfort of the whole group together ...
