@@ -94,5 +94,5 @@ def test_rows_of_many_records_equal_rows_record_by_record():
     assert c.metric_rows_many(records[:3], FS, exact=True) == [
         c.metric_rows(human, seat, FS, exact=True) for human, seat in records[:3]
     ]
-    with pytest.raises(ValueError, match=r"human must name the same passengers .*\(record 1\)"):
+    with pytest.raises(ValueError, match=r"human must name the same passengers .*\(set 1\)"):
         c.metric_rows_many([records[0], ({"x": records[1][1]["a"]}, records[1][1])], FS)

@@ -352,3 +352,6 @@ def test_evaluate_many_equals_evaluate_set_by_set(signals):
         c.evaluate_many([signals, {}], FS)
     with pytest.raises(ValueError, match=r"passenger 'p' lacks roll, pitch \(set 1\)"):
         c.evaluate_many([signals, {"p": {"z": signals["front"]["z"]}}], FS)
+    bad = {"p": dict(signals["front"], z=np.where(np.arange(signals["front"]["z"].size) == 3, np.inf, 0.0))}
+    with pytest.raises(ValueError, match=r"signals\['p'\]\['z'\] contains 1 non-finite.*\(set 2\)"):
+        c.evaluate_many([signals, short, bad], FS)

@@ -140,12 +140,13 @@ def metric_rows_many(
 ) -> list[dict[str, dict[str, float | bool | str]]]:
     """``[metric_rows(human, seat, fs, ...) for human, seat in records]``, the same rows bit for bit, the
     signals of all the records weighted and measured together (:func:`hbr.comfort.evaluate_many`): what
-    a Monte Carlo batch of passes spends least on. Each record keeps its own default exposure."""
+    a Monte Carlo batch of passes spends least on. Each record keeps its own default exposure; a bad
+    record is refused before any work, the message ending "(set i)" (i: its index)."""
     records = list(records)
     for i, (human, seat) in enumerate(records):
         if human is not None and (not isinstance(human, Mapping) or set(human) != set(seat)):
             got = sorted(human) if isinstance(human, Mapping) else type(human).__name__
-            where = f" (record {i})" if len(records) > 1 else ""
+            where = f" (set {i})" if len(records) > 1 else ""
             raise ValueError(
                 f"human must name the same passengers as seat ({sorted(seat)}), got {got}{where}"
                 if isinstance(seat, Mapping)

@@ -301,7 +301,7 @@ def evaluate_many(
     FFT and one vectorised measurement per stack, not per set), which is what many short evaluations —
     the passes of a Monte Carlo campaign — spend most of their time on otherwise. Each set is its own
     evaluation (its own default exposure, its own passengers); the options are :func:`evaluate`'s and
-    apply to every set. A bad set is refused (ValueError naming the set) before any work."""
+    apply to every set. A bad set is refused before any work, the message ending "(set i)"."""
     fs = check_fs(fs)
     threads = check.integer("threads", threads, lo=1)
     if isinstance(methods, str):
@@ -325,7 +325,12 @@ def evaluate_many(
             raise ValueError(
                 f"signals must be a non-empty mapping {{passenger: {{axis: acceleration array}}}}{where}"
             )
-        mine = {str(name): _passenger_signals(str(name), axes, fs, tau) for name, axes in signals.items()}
+        try:
+            mine = {str(name): _passenger_signals(str(name), axes, fs, tau) for name, axes in signals.items()}
+        except ValueError as exc:
+            if len(sets) > 1:
+                raise ValueError(f"{exc} (set {i})") from None
+            raise
         prepared.update(((i, name), sig) for name, sig in mine.items())
         durations.append(max(x.size / fs for sig in mine.values() for x in sig.values()))
     if not sets:
