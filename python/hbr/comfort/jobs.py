@@ -17,8 +17,8 @@ from hbr.comfort.metrics import ROW_STACK_MAX, SignalMetrics, _metrics_of_weight
 Job = tuple[object, str, "str | None"]
 
 #: At most this many samples in one stack of rows (2 MB of float64, its spectra twice that): rows of 10^4
-#: samples measured 0.61-0.67 ms a row weighted and measured in stacks of 3, 0.48-0.57 ms in stacks of
-#: 12-24 and no faster at 48 (2026-12-24); the cap also bounds the memory of a large batch.
+#: samples took 0.55 ms of CPU a row weighted and measured in stacks of 3, 0.47-0.50 ms in stacks of 6-24
+#: and no less at 48 (2026-12-24); the cap also bounds the memory of a large batch.
 STACK_SAMPLES = 1 << 18
 
 
