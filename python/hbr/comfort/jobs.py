@@ -18,7 +18,7 @@ Job = tuple[object, str, "str | None"]
 
 #: At most this many samples in one stack of rows (2 MB of float64, its spectra twice that): rows of 10^4
 #: samples took 0.55 ms of CPU a row weighted and measured in stacks of 3, 0.47-0.50 ms in stacks of 6-24
-#: and no less at 48 (2026-12-24); the cap also bounds the memory of a large batch.
+#: and no faster at 48 (wall time) (2026-12-24); the cap also bounds the memory of a large batch.
 STACK_SAMPLES = 1 << 18
 
 
