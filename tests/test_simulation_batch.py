@@ -84,6 +84,18 @@ def test_batch_metrics_equal_simulate_metrics_run_by_run():
     assert exact == [simulate(sc, system=system).metrics(exact=True) for sc in scenarios[:2]]
 
 
+def test_batch_metrics_of_a_one_passenger_bus_equal_its_single_passes():
+    # One passenger: a pass alone has one-row stacks of seat and body signals, the batch stacks of many,
+    # and every record is longer than numpy's 8192-sample buffers (a sum whose order depended on the
+    # stack once made the VDVs differ in their last bits).
+    base = Scenario(passengers=(hbr.scenario.PassengerSpec.paper_three()[0],))
+    system = base.bus().system()
+    scenarios = [base.with_overrides(seed=s, road_class="BC"[s % 2]) for s in range(3)]
+    got = batch_metrics(scenarios, systems=system)
+    assert got == [simulate(sc, system=system).metrics() for sc in scenarios]
+    assert all(r[next(iter(r))]["duration_s"] * 1000 > 8192 for r in got)
+
+
 def test_core_batch_returns_a_failing_run_as_the_error_simulate_pass_raises():
     from hbr import _core
 
