@@ -207,8 +207,13 @@ class ReducedRoad:
             raise ValueError(
                 "the reduced road has a zero-frequency mode (a free boundary): no static preload"
             )
-        q = (psi.T @ f) / omega2
-        d = np.array([-float(w @ (psi[rows] @ q)) for rows, w in weights])
+        # Only the footprints' rows load the road: the product over them alone, not over every surface
+        # row (a BLAS product that large runs in OpenBLAS's threads, which then spin for ~0.1 s of CPU).
+        loaded = np.flatnonzero(f)
+        q = np.einsum("i,ij->j", f[loaded], psi[loaded]) / omega2
+        d = np.array(
+            [-float(np.einsum("i,i->", w, np.einsum("ij,j->i", psi[rows], q))) for rows, w in weights]
+        )
         return q, d
 
 
