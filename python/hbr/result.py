@@ -406,9 +406,10 @@ def _metrics_of_histories(
     """:meth:`Result.metrics` of a pass's passenger histories (arguments as in :func:`_comfort_signals`):
     what a Result with these histories returns, for callers that keep no whole Result."""
     args = (seats, humans, seat_positions, n, eval_start, dt, scenario)
-    return _metrics_of_many_histories([args], exact=exact, motion_sickness=motion_sickness, threads=threads)[
-        0
-    ]
+    (rows,) = _metrics_of_many_histories(
+        [args], exact=exact, motion_sickness=motion_sickness, threads=threads
+    )
+    return rows
 
 
 def _metrics_of_many_histories(
