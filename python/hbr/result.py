@@ -422,9 +422,10 @@ def _metrics_of_many_histories(
 
     if not passes:
         return []
-    dt = passes[0][5]
-    if any(p[5] != dt for p in passes):
-        raise ValueError(f"the passes are sampled at different dt ({sorted({p[5] for p in passes})} s)")
+    dts = {p[5] for p in passes}
+    if len(dts) > 1:
+        raise ValueError(f"the passes are sampled at different dt ({sorted(dts)} s)")
+    (dt,) = dts
     records = []
     for seats, humans, _, n, eval_start, p_dt, scenario in passes:
         args = (seats, humans, n, eval_start, p_dt, scenario)

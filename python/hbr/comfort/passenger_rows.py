@@ -122,8 +122,18 @@ def metric_rows(
     may differ in length between passengers (each row has its own ``duration_s`` and motion sickness
     choice); the default ``exposure_s`` is then the longest record of the call, so give ``exposure_s``
     when the rows are to be compared as daily exposures."""
-    options = dict(exact=exact, motion_sickness=motion_sickness, exposure_s=exposure_s, delta=delta, tau=tau)
-    return metric_rows_many([(human, seat)], fs, running=running, threads=threads, **options)[0]  # type: ignore[arg-type]
+    (rows,) = metric_rows_many(
+        [(human, seat)],
+        fs,
+        exact=exact,
+        motion_sickness=motion_sickness,
+        exposure_s=exposure_s,
+        delta=delta,
+        tau=tau,
+        running=running,
+        threads=threads,
+    )
+    return rows
 
 
 def metric_rows_many(
