@@ -382,11 +382,13 @@ def _comfort_signals(
             f"{scenario.get('speed_kmh')}); comfort needs at least {MIN_EVALUATED_S:g} s (the running r.m.s. "
             "time): increase distance or lower speed_kmh"
         )
-    s = slice(eval_start, None)
     out = {}
     for name, seat in seats.items():
-        z = (humans[name]["z"] if vertical == "human" else seat["z"])[s]
-        out[name] = {"z": z, "roll": seat["roll"][s], "pitch": seat["pitch"][s]}
+        z = humans[name]["z"] if vertical == "human" else seat["z"]
+        sig = {"z": z, "roll": seat["roll"], "pitch": seat["pitch"]}
+        # From eval_start 0 the arrays themselves (not views): signals shared between passengers and
+        # between the human and seat records stay one object, which the comfort pool checks once.
+        out[name] = sig if eval_start == 0 else {ax: x[eval_start:] for ax, x in sig.items()}
     return out
 
 

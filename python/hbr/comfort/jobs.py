@@ -53,17 +53,24 @@ def run_fast(
     by_fingerprint: dict[tuple[int, float, float, float], list[int]] = {}
     uid: dict[tuple[object, str], int] = {}
     needs: dict[int, set[str | None]] = {}
+    by_id: dict[int, tuple[np.ndarray, int]] = {}  # arrays seen: one object given twice is one signal
     for name, ax, w in jobs:
         if (name, ax) not in uid:
             x = prepared[name][ax]
-            fp = (x.size, float(x[0]), float(x[x.size // 2]), float(x[-1]))
-            same = [u for u in by_fingerprint.get(fp, []) if np.array_equal(unique[u], x)]
-            if same:
-                uid[(name, ax)] = same[0]
+            seen = by_id.get(id(x))
+            if seen is not None and seen[0] is x:
+                u = seen[1]
             else:
-                uid[(name, ax)] = len(unique)
-                by_fingerprint.setdefault(fp, []).append(len(unique))
-                unique.append(x)
+                fp = (x.size, float(x[0]), float(x[x.size // 2]), float(x[-1]))
+                same = [u for u in by_fingerprint.get(fp, []) if np.array_equal(unique[u], x)]
+                if same:
+                    u = same[0]
+                else:
+                    u = len(unique)
+                    by_fingerprint.setdefault(fp, []).append(u)
+                    unique.append(x)
+                by_id[id(x)] = (x, u)
+            uid[(name, ax)] = u
         needs.setdefault(uid[(name, ax)], set()).add(w)
     groups: dict[tuple[int, frozenset[str | None]], list[int]] = {}
     for u, ws in needs.items():

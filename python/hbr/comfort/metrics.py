@@ -235,6 +235,40 @@ def _chunked_sums(x: np.ndarray, w: int) -> tuple[float, float, float, float]:
     return s2, s4, peak2, best
 
 
+#: Rows measured together by :func:`_row_sums`: their temporaries (three of 8 × 10⁴ samples) stay in
+#: the L2 cache; 8 took 3.3 ms for 26 rows of 10⁴ samples where the whole stack at once took 4.2 ms.
+_ROW_BLOCK = 8
+
+
+def _row_sums(x: np.ndarray, w: int, fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per row of ``x`` (2-D): mean of x², VDV (Σx⁴/fs)^¼, max |x| and the largest mean of x² over w
+    consecutive samples (windows reaching back before the first sample count zeros there), in blocks of
+    :data:`_ROW_BLOCK` rows through buffers reused from block to block. Each row is reduced on its own
+    (pairwise sums along the row, as np.mean), so a row's values do not depend on the rows stacked
+    with it (:func:`hbr.comfort.evaluate_many` stacks across passes)."""
+    k, n = x.shape
+    out = np.empty((4, k))
+    b = min(k, _ROW_BLOCK)
+    x2, tmp, c = np.empty((b, n)), np.empty((b, n)), np.empty((b, n))
+    for i in range(0, k, b):
+        xb = x[i : i + b]
+        m = xb.shape[0]
+        sq, t, cs = x2[:m], tmp[:m], c[:m]
+        np.multiply(xb, xb, out=sq)
+        out[0, i : i + m] = np.mean(sq, axis=-1)
+        np.multiply(sq, sq, out=t)
+        out[1, i : i + m] = np.add.reduce(t, axis=-1)
+        out[2, i : i + m] = np.max(sq, axis=-1)
+        np.cumsum(sq, axis=-1, out=cs)
+        best = np.max(cs[:, :w], axis=-1)  # windows reaching back before t = 0 (signal zero there)
+        if n > w:
+            d = t[:, : n - w]
+            np.subtract(cs[:, w:], cs[:, : n - w], out=d)
+            best = np.maximum(best, np.max(d, axis=-1))
+        out[3, i : i + m] = best
+    return out[0], (out[1] / fs) ** 0.25, np.sqrt(out[2]), out[3] / w
+
+
 def _metrics_of_weighted_rows(
     x: np.ndarray, fs: float, name: str | None, tau: float, running: str
 ) -> list[SignalMetrics]:
@@ -249,22 +283,14 @@ def _metrics_of_weighted_rows(
     if n > ROW_STACK_MAX and running == "linear":
         sums = np.array([_chunked_sums(r, w) for r in x]).reshape(-1, 4)
         ms, v, peak, best = sums[:, 0] / n, (sums[:, 1] / fs) ** 0.25, np.sqrt(sums[:, 2]), sums[:, 3] / w
+    elif running == "linear":
+        ms, v, peak, best = _row_sums(x, w, fs)
     else:
         x2 = x * x
         ms = np.mean(x2, axis=-1)
-        # Summed row by row (pairwise, as np.mean): einsum's buffered loop sums rows longer than its
-        # 8192-sample buffer in an order that depends on how many rows are stacked, and a row's metrics
-        # must not depend on the rows it is stacked with (evaluate_many stacks across passes).
         v = (np.add.reduce(x2 * x2, axis=-1) / fs) ** 0.25
         peak = np.sqrt(np.max(x2, axis=-1))
-        if running == "linear":
-            c = np.cumsum(x2, axis=-1)
-            best = np.max(c[:, :w], axis=-1)  # windows reaching back before t = 0 (signal zero there)
-            if n > w:
-                best = np.maximum(best, np.max(c[:, w:] - c[:, :-w], axis=-1))
-            best = best / w
-        else:
-            best = np.array([np.max(_running_mean_square(r, fs, tau, running)) for r in x2])
+        best = np.array([np.max(_running_mean_square(r, fs, tau, running)) for r in x2])
     a_w = np.sqrt(ms)
     m = np.sqrt(best)
     return [

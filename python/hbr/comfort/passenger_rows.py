@@ -34,7 +34,7 @@ from collections.abc import Iterable, Mapping
 from functools import lru_cache
 
 from hbr.comfort.annoyance import DELTA
-from hbr.comfort.report import ComfortReport, MethodResult, evaluate_many
+from hbr.comfort.report import ComfortReport, MethodResult, _check_options, _evaluate_sets
 
 __all__ = ["metric_rows", "metric_rows_many", "passenger_metrics"]
 
@@ -162,17 +162,29 @@ def metric_rows_many(
                 if isinstance(seat, Mapping)
                 else f"seat must be a mapping {{passenger: {{axis: acceleration array}}}}{where}"
             )
-    common = dict(exposure_s=exposure_s, delta=delta, tau=tau, running=running, exact=exact, threads=threads)
-    seats = [seat for _, seat in records]
-    iso = evaluate_many(seats, fs, methods=("iso2631",), motion_sickness=motion_sickness, **common)  # type: ignore[arg-type]
-    paper = evaluate_many(
-        [seat if human is None else human for human, seat in records],
-        fs,
-        methods=("paper",),
-        health=False,
-        motion_sickness=False,
-        **common,  # type: ignore[arg-type]
+    fs, threads, (iso_m, paper_m), tau = _check_options(
+        fs, threads, ("iso2631", "paper"), running, tau, delta, exposure_s
     )
+    # One pool for both evaluations of every record: the seat signals by ISO 2631-1 (with the health
+    # and Annex D lines), the human ones by the paper's method — the bus's roll and pitch, which both
+    # use, are checked and stacked once.
+    n = len(records)
+    where = [f" (set {i})" if n > 1 else "" for i in range(n)]
+    reports = _evaluate_sets(
+        [seat for _, seat in records] + [seat if human is None else human for human, seat in records],
+        fs,
+        [[iso_m]] * n + [[paper_m]] * n,
+        [True] * n + [False] * n,
+        [motion_sickness] * n + [False] * n,
+        where + where,
+        exposure_s=exposure_s,
+        delta=delta,
+        tau=tau,
+        running=running,
+        exact=exact,
+        threads=threads,
+    )
+    iso, paper = reports[:n], reports[n:]
     return [_rows(p, s, exact) for p, s in zip(paper, iso, strict=True)]
 
 

@@ -215,7 +215,11 @@ class ComfortReport:
         return "\n".join(lines) + "\n"
 
 
-def _passenger_signals(name: str, axes: object, fs: float, tau: float) -> dict[str, np.ndarray]:
+def _passenger_signals(
+    name: str, axes: object, fs: float, tau: float, checked: dict[int, tuple[object, np.ndarray]]
+) -> dict[str, np.ndarray]:
+    """One passenger's {axis: signal}, checked; ``checked``: id(array) -> (array, checked array) of the
+    arrays checked so far in this evaluation (each array object is checked once)."""
     if not isinstance(axes, Mapping):
         raise ValueError(
             f"signals[{name!r}] must map axis names ({', '.join(AXES)}) to acceleration arrays; got "
@@ -226,7 +230,12 @@ def _passenger_signals(name: str, axes: object, fs: float, tau: float) -> dict[s
     for axis, sig in axes.items():
         if axis not in AXES:
             raise ValueError(f"signals[{name!r}] has unknown axis {axis!r}; allowed: {', '.join(AXES)}")
-        x = check_signal(sig, f"signals[{name!r}][{axis!r}]")
+        seen = checked.get(id(sig))
+        if seen is not None and seen[0] is sig:
+            x = seen[1]
+        else:
+            x = check_signal(sig, f"signals[{name!r}][{axis!r}]")
+            checked[id(sig)] = (sig, x)
         if x.ndim != 1:
             raise ValueError(
                 f"signals[{name!r}][{axis!r}] must be 1-D (one time history), got shape {x.shape}"
@@ -302,6 +311,30 @@ def evaluate_many(
     the passes of a Monte Carlo campaign — spend most of their time on otherwise. Each set is its own
     evaluation (its own default exposure, its own passengers); the options are :func:`evaluate`'s and
     apply to every set. A bad set is refused before any work, the message ending "(set i)"."""
+    fs, threads, method_objs, tau = _check_options(fs, threads, methods, running, tau, delta, exposure_s)
+    sets = list(signal_sets)
+    n = len(sets)
+    return _evaluate_sets(
+        sets,
+        fs,
+        [method_objs] * n,
+        [bool(health)] * n,
+        [motion_sickness] * n,
+        [f" (set {i})" if n > 1 else "" for i in range(n)],
+        exposure_s=exposure_s,
+        delta=delta,
+        tau=tau,
+        running=running,
+        exact=exact,
+        threads=threads,
+    )
+
+
+def _check_options(
+    fs: float, threads: int, methods: Iterable[str], running: str, tau: float, delta: float,
+    exposure_s: float | None,
+) -> tuple[float, int, list[Method], float]:  # fmt: skip
+    """:func:`evaluate_many`'s options checked before any work: (fs, threads, the methods, tau)."""
     fs = check_fs(fs)
     threads = check.integer("threads", threads, lo=1)
     if isinstance(methods, str):
@@ -315,21 +348,45 @@ def evaluate_many(
     _check_delta(delta)
     if exposure_s is not None:
         a8(1.0, exposure_s)  # validates the exposure before any work
-    sets = list(signal_sets)
+    return fs, threads, method_objs, tau
+
+
+def _evaluate_sets(
+    sets: list[Mapping[str, Mapping[str, object]]],
+    fs: float,
+    methods_of: list[list[Method]],
+    health_of: list[bool],
+    motion_sickness_of: list[bool | None],
+    where_of: list[str],
+    *,
+    exposure_s: float | None,
+    delta: float,
+    tau: float,
+    running: str,
+    exact: bool,
+    threads: int,
+) -> list[ComfortReport]:
+    """The reports of ``sets`` (options checked by :func:`_check_options`), set i by ``methods_of[i]``
+    with its health lines when ``health_of[i]`` and its Annex D choice ``motion_sickness_of[i]``, all
+    the sets' signals weighted and measured in one pool; a refusal of set i ends with ``where_of[i]``.
+    One array object given for several signals (a bus's roll and pitch shared by its passengers and
+    their records) is checked once."""
     # A passenger of set i is (i, name) below: the sets share one pool of weighting and measuring jobs.
     prepared: dict[tuple[int, str], dict[str, np.ndarray]] = {}
     durations: list[float] = []
+    checked: dict[int, tuple[object, np.ndarray]] = {}
     for i, signals in enumerate(sets):
         if not isinstance(signals, Mapping) or not signals:
-            where = f" (set {i})" if len(sets) > 1 else ""
-            raise ValueError(
-                f"signals must be a non-empty mapping {{passenger: {{axis: acceleration array}}}}{where}"
-            )
+            what = "{passenger: {axis: acceleration array}}"
+            raise ValueError(f"signals must be a non-empty mapping {what}{where_of[i]}")
         try:
-            mine = {str(name): _passenger_signals(str(name), axes, fs, tau) for name, axes in signals.items()}
+            mine = {
+                str(name): _passenger_signals(str(name), axes, fs, tau, checked)
+                for name, axes in signals.items()
+            }
         except ValueError as exc:
-            if len(sets) > 1:
-                raise ValueError(f"{exc} (set {i})") from None
+            if where_of[i]:
+                raise ValueError(f"{exc}{where_of[i]}") from None
             raise
         prepared.update(((i, name), sig) for name, sig in mine.items())
         durations.append(max(x.size / fs for sig in mine.values() for x in sig.values()))
@@ -339,22 +396,23 @@ def evaluate_many(
 
     # Annex D per passenger, by the length of its own record.
     ms_choice = {
-        key: _motion_sickness_choice(motion_sickness, _length(sig, fs)) for key, sig in prepared.items()
+        key: _motion_sickness_choice(motion_sickness_of[key[0]], _length(sig, fs))
+        for key, sig in prepared.items()
     }
     # Every (passenger, axis, weighting) is weighted once and measured once.
     jobs: dict[tuple[tuple[int, str], str, str | None], None] = {}
     for key, sig in prepared.items():
-        for m in method_objs:
+        for m in methods_of[key[0]]:
             missing = [ax for ax in m.required if ax not in sig]
             if missing:
                 raise ValueError(
                     f"method {m.name!r} needs axes {', '.join(m.required)}; passenger {key[1]!r} lacks "
-                    f"{', '.join(missing)}" + (f" (set {key[0]})" if len(sets) > 1 else "")
+                    f"{', '.join(missing)}" + where_of[key[0]]
                 )
             for ax in sig:
                 if ax in m.weightings:
                     jobs[(key, ax, m.weightings[ax])] = None
-        if health:
+        if health_of[key[0]]:
             for ax in ("x", "y", "z"):
                 if ax in sig:
                     jobs[(key, ax, "Wd" if ax != "z" else "Wk")] = None
@@ -368,14 +426,14 @@ def evaluate_many(
         terms = [(m.factor(ax) * done[(key, ax, w)].a_w) ** 2 for ax, w in m.weightings.items() if ax in sig]  # type: ignore[union-attr,index]
         return float(np.sqrt(sum(terms)))
 
-    a_vs = {(key, m.name): total(key, m) for key in prepared for m in method_objs}
+    a_vs = {(key, m.name): total(key, m) for key in prepared for m in methods_of[key[0]]}
     # One vectorised call for all the annoyance rates (its scalar overhead dominates otherwise).
     annoyance = dict(zip(a_vs, map(float, annoyance_rate(np.array(list(a_vs.values())), delta)), strict=True))
     passengers: list[dict[str, PassengerReport]] = [{} for _ in sets]
     for key, sig in prepared.items():
         i, name = key
         results: dict[str, MethodResult] = {}
-        for m in method_objs:
+        for m in methods_of[i]:
             axes = {ax: done[(key, ax, m.weightings[ax])] for ax in sig if ax in m.weightings}  # type: ignore[index]
             factors = {ax: m.factor(ax) for ax in axes}
             a_v = a_vs[(key, m.name)]
@@ -395,7 +453,7 @@ def evaluate_many(
             )
         h = None
         seat = [ax for ax in ("x", "y", "z") if ax in sig]
-        if health and seat:
+        if health_of[i] and seat:
             hm = {ax: done[(key, ax, "Wd" if ax != "z" else "Wk")] for ax in seat}  # type: ignore[index]
             h = health_assessment(
                 {ax: s.a_w for ax, s in hm.items()},  # type: ignore[union-attr]
@@ -422,7 +480,7 @@ def evaluate_many(
                 fs=fs,
                 duration_s=durations[i],
                 exposure_s=exposures[i],
-                methods=tuple(m.name for m in method_objs),
+                methods=tuple(m.name for m in methods_of[i]),
                 tau=tau,
                 running=running,
                 passengers=mine,

@@ -81,7 +81,7 @@ def batch_metrics(
             # Only the evaluated samples (after the lead-in) are formed: the rows are the same, row by row.
             e = _eval_start(sc)
             try:
-                seats, humans, positions = _passenger_histories(system, a[e:])
+                seats, humans, positions = _passenger_histories(system, a[e:], own_copies=False)
             except Exception as exc:
                 out[k] = exc
                 continue

@@ -12,9 +12,11 @@ from hbr.simulation.placement import _Placement
 from hbr.vehicle import VehicleSystem
 
 
-def _passenger_histories(system: VehicleSystem, a: np.ndarray):
+def _passenger_histories(system: VehicleSystem, a: np.ndarray, own_copies: bool = True):
     """Per passenger: seat-surface accelerations (vertical m/s², roll and pitch rad/s²), the human body's
-    (its centre of mass and the two upper masses, m/s²) and the seat position in the body frame (m)."""
+    (its centre of mass and the two upper masses, m/s²) and the seat position in the body frame (m).
+    ``own_copies=False``: the passengers share one array of the bus's roll and pitch (for histories no
+    user holds: the comfort pool then recognises them as one signal by identity)."""
     seats, humans, positions = {}, {}, {}
     # The columns the passengers need read out of the (steps, DOF) array in one gather and transpose
     # (one pass over it, where a strided copy per column passes over it once a column: 2x the time
@@ -27,7 +29,7 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray):
     used: set[int] = set()
 
     def col(j: int) -> np.ndarray:
-        if j not in used:
+        if j not in used or not own_copies:
             used.add(j)
             return rows[j]
         return rows[j].copy()
