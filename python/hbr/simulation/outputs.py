@@ -18,14 +18,16 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray, own_copies: bool 
     ``own_copies=False``: the passengers share one array of the bus's roll and pitch (for histories no
     user holds: the comfort pool then recognises them as one signal by identity)."""
     seats, humans, positions = {}, {}, {}
-    # The columns the passengers need read out of the (steps, DOF) array in one gather and transpose
-    # (one pass over it, where a strided copy per column passes over it once a column: 2x the time
-    # measured for the bus with three passengers); every passenger gets its own (contiguous) copy of the
-    # bus's roll and pitch.
     if not system.passengers:
         return seats, humans, positions
-    need = sorted({1, 2} | {i for (_, _, i1, i2) in system.passengers.values() for i in (i1, i2)})
-    rows = dict(zip(need, np.ascontiguousarray(a[:, need].T), strict=True))
+    # The columns the passengers need (the seat rows' DOFs, roll, pitch, the bodies' masses) read out of
+    # the (steps, DOF) array in one pass, a gather of the transposed view; the seats' accelerations are
+    # then sums over the few DOFs of each seat row, not products that read the whole array again (each
+    # pass over a batch's fresh histories reads them from memory: 1.1 ms a run before, 2026-12-25).
+    terms = {name: np.flatnonzero(system.seat_rows[name]) for name in system.passengers}
+    dofs = {1, 2} | {int(j) for t in terms.values() for j in t}
+    need = sorted(dofs | {i for (_, _, i1, i2) in system.passengers.values() for i in (i1, i2)})
+    rows = dict(zip(need, a.T[need], strict=True))
     used: set[int] = set()
 
     def col(j: int) -> np.ndarray:
@@ -36,12 +38,20 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray, own_copies: bool 
 
     for name, (seat, person, i1, i2) in system.passengers.items():
         row = system.seat_rows[name]
-        seat_a = a @ row
+        # row·a over the row's nonzero DOFs, in DOF order
+        seat_a = np.zeros(a.shape[0])
+        tmp = np.empty_like(seat_a)
+        for k, j in enumerate(terms[name]):
+            if k == 0:
+                np.multiply(row[j], rows[j], out=seat_a)
+            else:
+                np.multiply(row[j], rows[j], out=tmp)
+                seat_a += tmp
         seats[name] = {"z": seat_a, "roll": col(2), "pitch": col(1)}
         z1, z2 = col(i1), col(i2)
         # (m0·seat + m1·z1 + m2·z2) / mass, the same operations in place (no temporaries)
         com = person.m0 * seat_a
-        tmp = np.multiply(person.m1, z1)
+        np.multiply(person.m1, z1, out=tmp)
         com += tmp
         np.multiply(person.m2, z2, out=tmp)
         com += tmp
