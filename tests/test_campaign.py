@@ -296,6 +296,20 @@ def test_a_chunk_raises_the_heap_thresholds_an_environment_fixed_and_puts_them_b
     assert _allocator.glibc() is None or hasattr(_allocator.glibc(), "mallopt")
 
 
+def test_chunks_cover_the_runs_in_order_and_shrink_towards_the_end():
+    from hbr.campaign.runner import MIN_CHUNK, _chunks
+
+    for n, chunk, workers in ((600, 50, 2), (2000, 50, 4), (24, 5, 2), (17, 50, 4), (3, 50, 1), (10, 3, 2)):
+        missing = list(range(5, 5 + n))
+        chunks = _chunks(missing, chunk, workers)
+        assert [r for c in chunks for r in c] == missing
+        assert all(1 <= len(c) <= chunk for c in chunks)
+        assert all(len(c) >= min(MIN_CHUNK, chunk) for c in chunks[:-1])
+    sizes = [len(c) for c in _chunks(list(range(600)), 50, 2)]
+    assert sizes[0] == 50 and sizes[-1] < 2 * MIN_CHUNK  # the last chunks are small: no long tail
+    assert sizes == sorted(sizes[:-1], reverse=True) + sizes[-1:]
+
+
 def test_chunks_are_written_atomically(tmp_path):
     camp = short_campaign(runs=3)
     store = Store.create(tmp_path / "s", camp.to_dict())

@@ -85,9 +85,9 @@ class LocalPoolEngine:
                     )
                 done = {f for f in running if f.done()}
                 if not done and todo:
-                    # Nothing to collect: this process runs a chunk itself (the last one of the queue,
-                    # so that the pool keeps the order of the others).
-                    yield write_chunk(campaign, todo.pop(), store_path, history_dir)
+                    # Nothing to collect: this process runs the next chunk itself (in order: the chunks
+                    # shrink towards the end, so that the workers finish together).
+                    yield write_chunk(campaign, todo.popleft(), store_path, history_dir)
                     continue
                 if not done:
                     done, _ = wait(running, return_when=FIRST_COMPLETED)

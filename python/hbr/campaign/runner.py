@@ -47,11 +47,26 @@ class Status:
         )
 
 
+#: The smallest chunk the runner makes (unless ``chunk`` is smaller): one lockstep batch of the bus's
+#: runs (:data:`hbr.campaign.worker.BATCH`).
+MIN_CHUNK = 8
+
+
 def _chunks(missing: list[int], chunk: int, workers: int) -> list[list[int]]:
-    """Consecutive runs in chunks of at most ``chunk`` runs, small enough that every worker gets
-    several (a chunk's size does not change its rows)."""
-    size = max(1, min(chunk, math.ceil(len(missing) / (4 * workers))))
-    return [missing[i : i + size] for i in range(0, len(missing), size)]
+    """Consecutive runs in chunks of at most ``chunk`` runs, each at most half of a worker's share
+    of the runs still to plan, and no smaller than :data:`MIN_CHUNK`: chunks shrink towards the end of
+    the campaign, so that the workers finish together (the last chunks of 50 paper runs left one worker
+    idle ~0.3 s of a 5 s campaign, 2026-12-25). A chunk's size does not change its rows."""
+    out = []
+    i = 0
+    while i < len(missing):
+        left = len(missing) - i
+        size = max(min(MIN_CHUNK, chunk), min(chunk, math.ceil(left / (2 * workers))))
+        if left - size < min(MIN_CHUNK, chunk) and left <= chunk:  # no runt: the last takes the rest
+            size = left
+        out.append(missing[i : i + size])
+        i += size
+    return out
 
 
 @dataclass(frozen=True)
