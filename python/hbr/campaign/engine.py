@@ -65,7 +65,10 @@ class LocalPoolEngine:
 
     def __exit__(self, *exc: object) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            # Every chunk done: the workers only have to exit, which this process need not wait for
+            # (0.16-0.24 s of a 5-8 s campaign, 2026-12-25; interpreter exit joins them). After an
+            # error, wait: no worker may still write a chunk once the call has returned.
+            self._pool.shutdown(wait=exc[0] is not None, cancel_futures=True)
 
     def map(
         self, campaign: Campaign, chunks: Chunks, store_path: str, history_dir: str | None

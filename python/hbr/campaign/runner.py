@@ -85,7 +85,9 @@ class _EngineChoice:
 
 def _execute(campaign: Campaign, store: Store, engine: _EngineChoice, progress: bool | None) -> Status:
     """Run the campaign's missing runs chunk by chunk into ``store``, writing each chunk as it completes."""
-    done = store.done_runs()
+    stored = store.runs_and_errors()
+    done = {run for run, _ in stored}
+    n_failed = sum(err is not None for _, err in stored)
     missing = [i for i in range(campaign.runs) if i not in done]
     history_dir = None
     if campaign.keep_histories:
@@ -94,7 +96,7 @@ def _execute(campaign: Campaign, store: Store, engine: _EngineChoice, progress: 
     if missing:
         eng = engine.make()
         with eng, progress_bar(campaign.runs, len(done), enabled=progress) as bar:
-            any_success = bool(done) and len(store.failures()) < len(done)
+            any_success = bool(done) and n_failed < len(done)
             chunks = _chunks(missing, campaign.chunk, eng.workers)
             for done in eng.map(campaign, chunks, str(store.path), history_dir):
                 if done.table is not None:  # not written by the worker: every run failed, or remote
@@ -172,8 +174,9 @@ def status(out: str | Path) -> Status:
     """How far the campaign stored at ``out`` is."""
     store = Store(out)
     spec = store.manifest["spec"]
-    done = store.done_runs()
-    failed = len(store.failures())
+    stored = store.runs_and_errors()
+    done = {run for run, _ in stored}
+    failed = sum(err is not None for _, err in stored)
     runs = int(spec["runs"])
     return Status(
         path=str(out),
