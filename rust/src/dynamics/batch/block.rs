@@ -128,7 +128,12 @@ impl<'p> Lane<'p> {
                 to.contact_x[..nc].copy_from_slice(&from.contact_x[..nc]);
                 self.live.out = out;
             }
-            Record::Accelerations => slab[..n].copy_from_slice(&self.live.out.a()[..n]),
+            Record::Accelerations => {
+                // (DOF, sample): DOF i's history is slab[i·ns..(i + 1)·ns].
+                for (i, &a0) in self.live.out.a()[..n].iter().enumerate() {
+                    slab[i * ns] = a0;
+                }
+            }
         }
     }
 }
@@ -185,8 +190,21 @@ fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&Atomic
 struct LaneRows<'a> {
     q: Option<&'a mut [f64]>,
     v: Option<&'a mut [f64]>,
-    a: &'a mut [f64],
+    a: Accelerations<'a>,
     f: &'a mut [f64],
+}
+
+/// Where a lane's accelerations go: the stretch's rows of a run keeping everything ((sample, DOF), row
+/// 0 the stretch's first step), or the whole (DOF, sample) history of a run keeping only them (`ns`
+/// samples a DOF, the stretch starting at sample `first`): each DOF's history contiguous, as the
+/// comfort metrics read them.
+enum Accelerations<'a> {
+    Rows(&'a mut [f64]),
+    Dofs {
+        a: &'a mut [f64],
+        ns: usize,
+        first: usize,
+    },
 }
 
 /// The lockstep loop of [`step_block_body`]; `regions[w]`: the accelerations of lane w's run in the
@@ -276,14 +294,18 @@ fn step_lanes(
                         LaneRows {
                             q: Some(&mut out.q[rn.clone()]),
                             v: Some(&mut out.v[rn.clone()]),
-                            a: &mut out.a[rn],
+                            a: Accelerations::Rows(&mut out.a[rn]),
                             f: &mut out.contact_force[rc],
                         }
                     }
                     Record::Accelerations => LaneRows {
                         q: None,
                         v: None,
-                        a: &mut region[rn],
+                        a: Accelerations::Dofs {
+                            a: &mut region[..],
+                            ns: lane.n_steps + 1,
+                            first,
+                        },
                         f: &mut fs[..rc.len()],
                     },
                 })
@@ -313,7 +335,7 @@ fn step_lanes(
                 // only (a batch has one record option).
                 for (w, r) in rows.iter_mut().enumerate() {
                     if let Some(r) = r.as_mut().filter(|_| active[w]) {
-                        record_accelerations(s, w, n, &acc, &mut r.a[..]);
+                        record_accelerations(s, w, n, &acc, &mut r.a);
                     }
                 }
                 x.copy_within((m2 + nc) * L..(m2 + 2 * nc) * L, m2 * L);
@@ -402,15 +424,26 @@ fn next_end_of(active: &[bool; LANES], run_to: &[usize]) -> usize {
         .unwrap_or(usize::MAX)
 }
 
-/// Row `s` of a lane's stretch of accelerations (`a`) from the block's q̈ rows (LANES values each; the
+/// Step `s` of a lane's stretch of accelerations (`a`) from the block's q̈ rows (LANES values each; the
 /// lane's run in column `w`): what [`record`] writes for a run keeping its accelerations only.
 #[inline(always)]
-fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut [f64]) {
+fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut Accelerations) {
     const L: usize = LANES;
     let w = w % L; // w < L already: lets the compiler drop the index checks
-    for (ai, row) in a[s * n..(s + 1) * n].iter_mut().zip(acc.chunks_exact(L)) {
-        let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
-        *ai = row[w];
+    let rows = acc.chunks_exact(L).take(n);
+    match a {
+        Accelerations::Rows(a) => {
+            for (ai, row) in a[s * n..(s + 1) * n].iter_mut().zip(rows) {
+                let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
+                *ai = row[w];
+            }
+        }
+        Accelerations::Dofs { a, ns, first } => {
+            for (dof, row) in a.chunks_exact_mut(*ns).zip(rows) {
+                let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
+                dof[*first + s] = row[w];
+            }
+        }
     }
 }
 
@@ -421,7 +454,7 @@ fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut [f64]
 fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], acc: &[f64], r: &mut LaneRows) {
     const L: usize = LANES;
     let (n, nc) = (st.n, st.nc);
-    record_accelerations(s, w, n, acc, r.a);
+    record_accelerations(s, w, n, acc, &mut r.a);
     if let (Some(q), Some(v)) = (r.q.as_deref_mut(), r.v.as_deref_mut()) {
         let (q, v) = (&mut q[s * n..(s + 1) * n], &mut v[s * n..(s + 1) * n]);
         for i in 0..n {
