@@ -96,3 +96,24 @@ def test_rows_of_many_records_equal_rows_record_by_record():
     ]
     with pytest.raises(ValueError, match=r"human must name the same passengers .*\(set 1\)"):
         c.metric_rows_many([records[0], ({"x": records[1][1]["a"]}, records[1][1])], FS)
+
+
+def test_a_record_with_two_faults_is_refused_for_the_seat_first():
+    # The seats (ISO 2631-1) are checked before the bodies (the paper's method), as two evaluations
+    # one after the other would: the seat's missing axis, its Annex D option and the weightings' sample
+    # rate are reported before a bad body signal.
+    human = _signals(5)
+    human["z"] = human["z"].copy()
+    human["z"][3] = np.nan
+    seat = _signals(6, axes=("z", "pitch"))
+    lacks = "method 'iso2631' needs axes z, roll, pitch; passenger 'p' lacks roll"
+    with pytest.raises(ValueError, match=lacks):
+        c.metric_rows({"p": human}, {"p": seat}, FS)
+    with pytest.raises(ValueError, match="motion_sickness must be True, False or None"):
+        c.metric_rows({"p": human}, {"p": _signals(6)}, FS, motion_sickness="yes")
+    slow = {ax: x[::4] for ax, x in _signals(7, seconds=48.0).items()}  # 125 Hz
+    with pytest.raises(ValueError, match="too low for weighting"):
+        c.metric_rows({"p": {**slow, "z": np.full_like(slow["z"], np.nan)}}, {"p": slow}, FS / 4)
+    # Each fault alone is the one reported.
+    with pytest.raises(ValueError, match=r"signals\['p'\]\['z'\]"):
+        c.metric_rows({"p": human}, {"p": _signals(6)}, FS)

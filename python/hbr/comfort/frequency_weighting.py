@@ -221,6 +221,12 @@ def _check_rate(fs: float, prm: WeightingParams) -> None:
         )
 
 
+def check_rate(fs: float, name: str) -> None:
+    """Refuse a sample rate ``fs`` (Hz) too low for weighting ``name`` (what :func:`apply_weighting`
+    and :func:`apply_weightings` refuse), before any work."""
+    _check_rate(fs, _params(name))
+
+
 def apply_weighting(a: object, fs: float, name: str, *, threads: int = 1) -> np.ndarray:
     """Frequency-weighted time history of ``a`` (samples along the last axis; m/s² or rad/s²).
 

@@ -177,6 +177,7 @@ def metric_rows_many(
         [True] * n + [False] * n,
         [motion_sickness] * n + [False] * n,
         where + where,
+        stages=[range(n), range(n, 2 * n)],  # refused as the two evaluations would be, ISO's first
         exposure_s=exposure_s,
         delta=delta,
         tau=tau,

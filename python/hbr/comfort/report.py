@@ -25,6 +25,7 @@ from hbr import _validate as check
 from hbr.comfort._checks import check_duration, check_fs, check_signal
 from hbr.comfort.annex_c import reactions
 from hbr.comfort.annoyance import DELTA, _check_delta, annoyance_rate
+from hbr.comfort.frequency_weighting import check_rate
 from hbr.comfort.health import MSDV_MIN_DURATION, HealthAssessment, MotionSickness, a8, health_assessment
 from hbr.comfort.health import motion_sickness as _motion_sickness
 from hbr.comfort.jobs import run_exact, run_fast
@@ -359,6 +360,7 @@ def _evaluate_sets(
     motion_sickness_of: list[bool | None],
     where_of: list[str],
     *,
+    stages: list[range] | None = None,
     exposure_s: float | None,
     delta: float,
     tau: float,
@@ -369,55 +371,67 @@ def _evaluate_sets(
     """The reports of ``sets`` (options checked by :func:`_check_options`), set i by ``methods_of[i]``
     with its health lines when ``health_of[i]`` and its Annex D choice ``motion_sickness_of[i]``, all
     the sets' signals weighted and measured in one pool; a refusal of set i ends with ``where_of[i]``.
-    One array object given for several signals (a bus's roll and pitch shared by its passengers and
-    their records) is checked once."""
+    ``stages``: consecutive ranges of the sets checked one after the other (default: all at once), so
+    that sets standing for separate evaluations are refused in the order those would refuse them. One
+    array object given for several signals (a bus's roll and pitch shared by its passengers and their
+    records) is checked once."""
     # A passenger of set i is (i, name) below: the sets share one pool of weighting and measuring jobs.
     prepared: dict[tuple[int, str], dict[str, np.ndarray]] = {}
-    durations: list[float] = []
+    durations: list[float] = [0.0] * len(sets)
     checked: dict[int, tuple[object, np.ndarray]] = {}
-    for i, signals in enumerate(sets):
-        if not isinstance(signals, Mapping) or not signals:
-            what = "{passenger: {axis: acceleration array}}"
-            raise ValueError(f"signals must be a non-empty mapping {what}{where_of[i]}")
-        try:
-            mine = {
-                str(name): _passenger_signals(str(name), axes, fs, tau, checked)
-                for name, axes in signals.items()
-            }
-        except ValueError as exc:
-            if where_of[i]:
-                raise ValueError(f"{exc}{where_of[i]}") from None
-            raise
-        prepared.update(((i, name), sig) for name, sig in mine.items())
-        durations.append(max(x.size / fs for sig in mine.values() for x in sig.values()))
+    ms_choice: dict[tuple[int, str], tuple[bool, str]] = {}
+    jobs: dict[tuple[tuple[int, str], str, str | None], None] = {}
+    # Stage by stage, everything is checked before the next stage's signals are: each stage is refused
+    # as the evaluation it stands for would refuse it on its own (signals, then the Annex D choice, the
+    # methods' axes and the sample rate the weightings need).
+    for stage in stages if stages is not None else [range(len(sets))]:
+        mine_keys: list[tuple[int, str]] = []
+        for i in stage:
+            signals = sets[i]
+            if not isinstance(signals, Mapping) or not signals:
+                what = "{passenger: {axis: acceleration array}}"
+                raise ValueError(f"signals must be a non-empty mapping {what}{where_of[i]}")
+            try:
+                mine = {
+                    str(name): _passenger_signals(str(name), axes, fs, tau, checked)
+                    for name, axes in signals.items()
+                }
+            except ValueError as exc:
+                if where_of[i]:
+                    raise ValueError(f"{exc}{where_of[i]}") from None
+                raise
+            prepared.update(((i, name), sig) for name, sig in mine.items())
+            mine_keys.extend((i, name) for name in mine)
+            durations[i] = max(x.size / fs for sig in mine.values() for x in sig.values())
+        # Annex D per passenger, by the length of its own record.
+        for key in mine_keys:
+            ms_choice[key] = _motion_sickness_choice(motion_sickness_of[key[0]], _length(prepared[key], fs))
+        # Every (passenger, axis, weighting) is weighted once and measured once.
+        first_job = len(jobs)
+        for key in mine_keys:
+            sig = prepared[key]
+            for m in methods_of[key[0]]:
+                missing = [ax for ax in m.required if ax not in sig]
+                if missing:
+                    raise ValueError(
+                        f"method {m.name!r} needs axes {', '.join(m.required)}; passenger {key[1]!r} lacks "
+                        f"{', '.join(missing)}" + where_of[key[0]]
+                    )
+                for ax in sig:
+                    if ax in m.weightings:
+                        jobs[(key, ax, m.weightings[ax])] = None
+            if health_of[key[0]]:
+                for ax in ("x", "y", "z"):
+                    if ax in sig:
+                        jobs[(key, ax, "Wd" if ax != "z" else "Wk")] = None
+            if ms_choice[key][0] and "z" in sig:
+                jobs[(key, "z", "Wf")] = None
+        for w in dict.fromkeys(w for _, _, w in list(jobs)[first_job:] if w is not None):
+            check_rate(fs, w)
     if not sets:
         return []
     exposures = [d if exposure_s is None else float(exposure_s) for d in durations]
 
-    # Annex D per passenger, by the length of its own record.
-    ms_choice = {
-        key: _motion_sickness_choice(motion_sickness_of[key[0]], _length(sig, fs))
-        for key, sig in prepared.items()
-    }
-    # Every (passenger, axis, weighting) is weighted once and measured once.
-    jobs: dict[tuple[tuple[int, str], str, str | None], None] = {}
-    for key, sig in prepared.items():
-        for m in methods_of[key[0]]:
-            missing = [ax for ax in m.required if ax not in sig]
-            if missing:
-                raise ValueError(
-                    f"method {m.name!r} needs axes {', '.join(m.required)}; passenger {key[1]!r} lacks "
-                    f"{', '.join(missing)}" + where_of[key[0]]
-                )
-            for ax in sig:
-                if ax in m.weightings:
-                    jobs[(key, ax, m.weightings[ax])] = None
-        if health_of[key[0]]:
-            for ax in ("x", "y", "z"):
-                if ax in sig:
-                    jobs[(key, ax, "Wd" if ax != "z" else "Wk")] = None
-        if ms_choice[key][0] and "z" in sig:
-            jobs[(key, "z", "Wf")] = None
     run = run_exact if exact else run_fast
     done = run(list(jobs), prepared, fs, tau, running, threads)  # type: ignore[arg-type]
 

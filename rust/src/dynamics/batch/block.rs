@@ -37,7 +37,7 @@ const SUB: usize = 256;
 pub(super) struct Lane<'p> {
     /// The vehicle; its `out` holds sample 0 only until the block starts ([`Lane::allocate`]).
     live: Live,
-    /// Record::Accelerations: where its accelerations, (samples, DOF), start in its block's slab.
+    /// Record::Accelerations: where its accelerations, (DOF, sample), start in its block's slab.
     a: Option<(Arc<HistoryBuffer>, usize)>,
     record: Record,
     n_steps: usize,
@@ -184,9 +184,9 @@ fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&Atomic
     }
 }
 
-/// One lane's history rows of a stretch of steps (row 0: the stretch's first step): the accelerations,
-/// the road input f (replaced by the tyre forces for a run keeping everything) and, for such a run,
-/// q and q̇.
+/// One lane's histories for a stretch of steps: its accelerations ([`Accelerations`]), the road input f
+/// (replaced by the tyre forces for a run keeping everything) and, for such a run, q and q̇ (rows of the
+/// stretch, row 0 its first step).
 struct LaneRows<'a> {
     q: Option<&'a mut [f64]>,
     v: Option<&'a mut [f64]>,
