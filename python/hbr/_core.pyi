@@ -146,10 +146,8 @@ def simulate_batch(
     """Many rigid-road passes of one vehicle in one call, in lockstep blocks of 8 (GIL released; Ctrl-C
     cancels). ``vehicle``: the dict of :func:`simulate_pass` (its x0, y0, speed, q0, v0 unused);
     ``profiles``: (x0 m, dx m, (tracks, samples) elevations m); ``runs``: :class:`BatchRunData`. Per run
-    its histories (as :func:`simulate_pass` gives a vehicle; record="accelerations": "a" only, a
-    (samples, DOF) array whose columns are contiguous — each DOF's history in a row of the core's
-    buffer) or the exception its pass raised — each bit for bit its own ``simulate_pass``, whatever
-    ``threads``."""
+    its histories (as :func:`simulate_pass` gives a vehicle; record="accelerations": "a" only) or the
+    exception its pass raised — each bit for bit its own ``simulate_pass``, whatever ``threads``."""
 
 class HistoryBuffer:
     """Owner of one vehicle's histories (the base object of its arrays)."""

@@ -21,19 +21,13 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray, own_copies: bool 
     if not system.passengers:
         return seats, humans, positions
     # The columns the passengers need (the seat rows' DOFs, roll, pitch, the bodies' masses) read out of
-    # the (steps, DOF) array in one pass, a gather of the transposed view (or taken as they are where
-    # they are contiguous and need no copies); the seats' accelerations are then sums over the few DOFs
-    # of each seat row, not products that read the whole array again (each pass over a batch's fresh
-    # histories reads them from memory: 1.1 ms a run before, 2026-12-25).
+    # the (steps, DOF) array in one pass, a gather of the transposed view; the seats' accelerations are
+    # then sums over the few DOFs of each seat row, not products that read the whole array again (each
+    # pass over a batch's fresh histories reads them from memory: 1.1 ms a run before, 2026-12-25).
     terms = {name: np.flatnonzero(system.seat_rows[name]) for name in system.passengers}
     dofs = {1, 2} | {int(j) for t in terms.values() for j in t}
     need = sorted(dofs | {i for (_, _, i1, i2) in system.passengers.values() for i in (i1, i2)})
-    at = a.T
-    if not own_copies and at.strides[1] == at.itemsize:
-        # Each DOF's history is contiguous already (the core's many-run path keeps them so): views.
-        rows = {j: at[j] for j in need}
-    else:
-        rows = dict(zip(need, at[need], strict=True))
+    rows = dict(zip(need, a.T[need], strict=True))
     used: set[int] = set()
 
     def col(j: int) -> np.ndarray:

@@ -122,12 +122,9 @@ fn simulate_batch_py<'py>(
                 start,
             }) => {
                 let owner = Bound::new(py, SlabOwner { slab })?;
-                // Stored (DOF, sample): handed out as its transpose, a (sample, DOF) array whose
-                // columns (the DOFs' histories) are contiguous.
                 let values = &owner.get().slab.as_slice()[start..start + n_samples * n_dof];
-                let view = ArrayView2::from_shape((n_dof, n_samples), values)
-                    .map_err(|e| PyValueError::new_err(e.to_string()))?
-                    .reversed_axes();
+                let view = ArrayView2::from_shape((n_samples, n_dof), values)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 // SAFETY: the buffer lives in `owner`, the array's base object, which outlives it; the
                 // buffer never moves or reallocates, and no one writes to it any more (the other runs
                 // of its block view other ranges of it).

@@ -86,9 +86,8 @@ pub enum Record {
 #[derive(Debug)]
 pub enum BatchOutput {
     All(VehicleOutput),
-    /// Accelerations (m/s², rad/s²), DOF-major (DOF, sample): n_dof × n_samples values of `slab` (one
-    /// buffer for the runs of a lockstep block) from `start`, each DOF's history contiguous (what the
-    /// comfort metrics read).
+    /// Accelerations (m/s², rad/s²), row-major (sample, DOF): n_samples × n_dof values of `slab` (one
+    /// buffer for the runs of a lockstep block) from `start`.
     Accelerations {
         n_dof: usize,
         n_samples: usize,
@@ -98,16 +97,16 @@ pub enum BatchOutput {
 }
 
 impl BatchOutput {
-    /// Accelerations (m/s², rad/s²) of sample `k`, DOF `i`.
-    pub fn a_at(&self, k: usize, i: usize) -> f64 {
+    /// Accelerations (m/s², rad/s²), row-major (sample, DOF).
+    pub fn a(&self) -> &[f64] {
         match self {
-            BatchOutput::All(v) => v.a()[k * v.n_dof + i],
+            BatchOutput::All(v) => v.a(),
             BatchOutput::Accelerations {
+                n_dof,
                 n_samples,
                 slab,
                 start,
-                ..
-            } => slab.as_slice()[start + i * n_samples + k],
+            } => &slab.as_slice()[*start..start + n_dof * n_samples],
         }
     }
 }
@@ -340,19 +339,13 @@ mod tests {
             for (i, (g, e)) in lean.iter().zip(&expected).enumerate() {
                 match (g, e) {
                     (Ok(g), Ok(e)) => {
-                        let BatchOutput::Accelerations {
-                            n_dof, n_samples, ..
-                        } = *g
-                        else {
-                            panic!("run {i}: not accelerations only");
-                        };
-                        assert_eq!(n_dof * n_samples, e.a().len(), "run {i}");
-                        for k in 0..n_samples {
-                            for d in 0..n_dof {
-                                let want = e.a()[k * n_dof + d];
-                                assert_eq!(g.a_at(k, d).to_bits(), want.to_bits(), "run {i}");
-                            }
-                        }
+                        assert!(matches!(g, BatchOutput::Accelerations { .. }));
+                        assert!(g
+                            .a()
+                            .iter()
+                            .zip(e.a())
+                            .all(|(x, y)| x.to_bits() == y.to_bits()));
+                        assert_eq!(g.a().len(), e.a().len(), "run {i}");
                     }
                     (Err(g), Err(e)) => assert_eq!(g.to_string(), e.to_string()),
                     _ => panic!("run {i}: batch {g:?} against single {e:?}"),

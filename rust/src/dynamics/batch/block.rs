@@ -37,7 +37,7 @@ const SUB: usize = 256;
 pub(super) struct Lane<'p> {
     /// The vehicle; its `out` holds sample 0 only until the block starts ([`Lane::allocate`]).
     live: Live,
-    /// Record::Accelerations: where its accelerations, (DOF, sample), start in its block's slab.
+    /// Record::Accelerations: where its accelerations, (samples, DOF), start in its block's slab.
     a: Option<(Arc<HistoryBuffer>, usize)>,
     record: Record,
     n_steps: usize,
@@ -128,12 +128,7 @@ impl<'p> Lane<'p> {
                 to.contact_x[..nc].copy_from_slice(&from.contact_x[..nc]);
                 self.live.out = out;
             }
-            Record::Accelerations => {
-                // (DOF, sample): DOF i's history is slab[i·ns..(i + 1)·ns].
-                for (i, &a0) in self.live.out.a()[..n].iter().enumerate() {
-                    slab[i * ns] = a0;
-                }
-            }
+            Record::Accelerations => slab[..n].copy_from_slice(&self.live.out.a()[..n]),
         }
     }
 }
@@ -184,27 +179,14 @@ fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&Atomic
     }
 }
 
-/// One lane's histories for a stretch of steps: its accelerations ([`Accelerations`]), the road input f
-/// (replaced by the tyre forces for a run keeping everything) and, for such a run, q and q̇ (rows of the
-/// stretch, row 0 its first step).
+/// One lane's history rows of a stretch of steps (row 0: the stretch's first step): the accelerations,
+/// the road input f (replaced by the tyre forces for a run keeping everything) and, for such a run,
+/// q and q̇.
 struct LaneRows<'a> {
     q: Option<&'a mut [f64]>,
     v: Option<&'a mut [f64]>,
-    a: Accelerations<'a>,
+    a: &'a mut [f64],
     f: &'a mut [f64],
-}
-
-/// Where a lane's accelerations go: the stretch's rows of a run keeping everything ((sample, DOF), row
-/// 0 the stretch's first step), or the whole (DOF, sample) history of a run keeping only them (`ns`
-/// samples a DOF, the stretch starting at sample `first`): each DOF's history contiguous, as the
-/// comfort metrics read them.
-enum Accelerations<'a> {
-    Rows(&'a mut [f64]),
-    Dofs {
-        a: &'a mut [f64],
-        ns: usize,
-        first: usize,
-    },
 }
 
 /// The lockstep loop of [`step_block_body`]; `regions[w]`: the accelerations of lane w's run in the
@@ -294,18 +276,14 @@ fn step_lanes(
                         LaneRows {
                             q: Some(&mut out.q[rn.clone()]),
                             v: Some(&mut out.v[rn.clone()]),
-                            a: Accelerations::Rows(&mut out.a[rn]),
+                            a: &mut out.a[rn],
                             f: &mut out.contact_force[rc],
                         }
                     }
                     Record::Accelerations => LaneRows {
                         q: None,
                         v: None,
-                        a: Accelerations::Dofs {
-                            a: &mut region[..],
-                            ns: lane.n_steps + 1,
-                            first,
-                        },
+                        a: &mut region[rn],
                         f: &mut fs[..rc.len()],
                     },
                 })
@@ -335,7 +313,7 @@ fn step_lanes(
                 // only (a batch has one record option).
                 for (w, r) in rows.iter_mut().enumerate() {
                     if let Some(r) = r.as_mut().filter(|_| active[w]) {
-                        record_accelerations(s, w, n, &acc, &mut r.a);
+                        record_accelerations(s, w, n, &acc, &mut r.a[..]);
                     }
                 }
                 x.copy_within((m2 + nc) * L..(m2 + 2 * nc) * L, m2 * L);
@@ -424,26 +402,15 @@ fn next_end_of(active: &[bool; LANES], run_to: &[usize]) -> usize {
         .unwrap_or(usize::MAX)
 }
 
-/// Step `s` of a lane's stretch of accelerations (`a`) from the block's q̈ rows (LANES values each; the
+/// Row `s` of a lane's stretch of accelerations (`a`) from the block's q̈ rows (LANES values each; the
 /// lane's run in column `w`): what [`record`] writes for a run keeping its accelerations only.
 #[inline(always)]
-fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut Accelerations) {
+fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut [f64]) {
     const L: usize = LANES;
     let w = w % L; // w < L already: lets the compiler drop the index checks
-    let rows = acc.chunks_exact(L).take(n);
-    match a {
-        Accelerations::Rows(a) => {
-            for (ai, row) in a[s * n..(s + 1) * n].iter_mut().zip(rows) {
-                let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
-                *ai = row[w];
-            }
-        }
-        Accelerations::Dofs { a, ns, first } => {
-            for (dof, row) in a.chunks_exact_mut(*ns).zip(rows) {
-                let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
-                dof[*first + s] = row[w];
-            }
-        }
+    for (ai, row) in a[s * n..(s + 1) * n].iter_mut().zip(acc.chunks_exact(L)) {
+        let row: &[f64; L] = row.try_into().expect("chunks_exact yields LANES values");
+        *ai = row[w];
     }
 }
 
@@ -454,7 +421,7 @@ fn record_accelerations(s: usize, w: usize, n: usize, acc: &[f64], a: &mut Accel
 fn record(st: &VehicleStepper, s: usize, w: usize, x: &[f64], acc: &[f64], r: &mut LaneRows) {
     const L: usize = LANES;
     let (n, nc) = (st.n, st.nc);
-    record_accelerations(s, w, n, acc, &mut r.a);
+    record_accelerations(s, w, n, acc, r.a);
     if let (Some(q), Some(v)) = (r.q.as_deref_mut(), r.v.as_deref_mut()) {
         let (q, v) = (&mut q[s * n..(s + 1) * n], &mut v[s * n..(s + 1) * n]);
         for i in 0..n {
