@@ -85,9 +85,7 @@ class _EngineChoice:
 
 def _execute(campaign: Campaign, store: Store, engine: _EngineChoice, progress: bool | None) -> Status:
     """Run the campaign's missing runs chunk by chunk into ``store``, writing each chunk as it completes."""
-    stored = store.runs_and_errors()
-    done = {run for run, _ in stored}
-    n_failed = sum(err is not None for _, err in stored)
+    done, n_failed = store.done_and_failed()
     missing = [i for i in range(campaign.runs) if i not in done]
     history_dir = None
     if campaign.keep_histories:
@@ -174,9 +172,7 @@ def status(out: str | Path) -> Status:
     """How far the campaign stored at ``out`` is."""
     store = Store(out)
     spec = store.manifest["spec"]
-    stored = store.runs_and_errors()
-    done = {run for run, _ in stored}
-    failed = sum(err is not None for _, err in stored)
+    done, failed = store.done_and_failed()
     runs = int(spec["runs"])
     return Status(
         path=str(out),

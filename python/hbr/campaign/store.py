@@ -157,6 +157,11 @@ class Store:
         """The runs the store holds (completed or failed)."""
         return {run for run, _ in self.runs_and_errors()}
 
+    def done_and_failed(self) -> tuple[set[int], int]:
+        """The runs the store holds and how many of them failed, from one read of the chunks."""
+        stored = self.runs_and_errors()
+        return {run for run, _ in stored}, sum(err is not None for _, err in stored)
+
     def read(self, *, errors: bool = False) -> pa.Table:
         """All rows, sorted by (run, vehicle, passenger order); ``errors=True`` keeps failed runs' rows."""
         tables = [pq.read_table(f) for f in self.chunk_files()]

@@ -34,7 +34,7 @@ from collections.abc import Iterable, Mapping
 from functools import lru_cache
 
 from hbr.comfort.annoyance import DELTA
-from hbr.comfort.report import ComfortReport, MethodResult, _check_options, _evaluate_sets
+from hbr.comfort.report import ComfortReport, MethodResult, _check_options, _evaluate_sets, _set_suffixes
 
 __all__ = ["metric_rows", "metric_rows_many", "passenger_metrics"]
 
@@ -169,7 +169,7 @@ def metric_rows_many(
     # and Annex D lines), the human ones by the paper's method — the bus's roll and pitch, which both
     # use, are checked and stacked once.
     n = len(records)
-    where = [f" (set {i})" if n > 1 else "" for i in range(n)]
+    where = _set_suffixes(n)
     reports = _evaluate_sets(
         [seat for _, seat in records] + [seat if human is None else human for human, seat in records],
         fs,

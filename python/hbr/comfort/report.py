@@ -321,7 +321,7 @@ def evaluate_many(
         [method_objs] * n,
         [bool(health)] * n,
         [motion_sickness] * n,
-        [f" (set {i})" if n > 1 else "" for i in range(n)],
+        _set_suffixes(n),
         exposure_s=exposure_s,
         delta=delta,
         tau=tau,
@@ -329,6 +329,11 @@ def evaluate_many(
         exact=exact,
         threads=threads,
     )
+
+
+def _set_suffixes(n: int) -> list[str]:
+    """What a refusal of set i of n ends with: " (set i)", nothing when there is one set."""
+    return [f" (set {i})" if n > 1 else "" for i in range(n)]
 
 
 def _check_options(

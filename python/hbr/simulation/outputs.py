@@ -39,14 +39,12 @@ def _passenger_histories(system: VehicleSystem, a: np.ndarray, own_copies: bool 
     for name, (seat, person, i1, i2) in system.passengers.items():
         row = system.seat_rows[name]
         # row·a over the row's nonzero DOFs, in DOF order
-        seat_a = np.zeros(a.shape[0])
-        tmp = np.empty_like(seat_a)
-        for k, j in enumerate(terms[name]):
-            if k == 0:
-                np.multiply(row[j], rows[j], out=seat_a)
-            else:
-                np.multiply(row[j], rows[j], out=tmp)
-                seat_a += tmp
+        tmp = np.empty(a.shape[0])
+        j0, *rest = terms[name] if terms[name].size else (None,)
+        seat_a = np.zeros(a.shape[0]) if j0 is None else row[j0] * rows[j0]
+        for j in rest:
+            np.multiply(row[j], rows[j], out=tmp)
+            seat_a += tmp
         seats[name] = {"z": seat_a, "roll": col(2), "pitch": col(1)}
         z1, z2 = col(i1), col(i2)
         # (m0·seat + m1·z1 + m2·z2) / mass, the same operations in place (no temporaries)
