@@ -41,8 +41,23 @@ def _stats(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
+def _first_pool_ready_s() -> float:
+    """Seconds from a local pool's creation to its process's first answer. The first pool of a process
+    starts the forkserver (hbr imported in it, as in a spawned process); later pools fork from it. The
+    CLI's one campaign pays this within its time; the repeats below start their pools after it."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from hbr.campaign.engine import pool_context
+
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(1, mp_context=pool_context()) as pool:
+        pool.submit(time.perf_counter).result()
+    return time.perf_counter() - t0
+
+
 def campaign_rigid_runs_per_s(quick: bool) -> dict:
     runs = 150 if quick else 600
+    ready_s = _first_pool_ready_s()
     _timed(_campaign(8), workers=2)  # warm the file cache and the imports
     rates = [runs / _timed(_campaign(runs), workers=2) for _ in range(1 if quick else REPEATS)]
     s = _stats(rates)
@@ -54,6 +69,9 @@ def campaign_rigid_runs_per_s(quick: bool) -> dict:
         "min": s["min"],
         "max": s["max"],
         "runs": runs,
+        "first_pool_ready_s": ready_s,
+        "note": "first_pool_ready_s: the first pool of the process (it starts the forkserver the later "
+        "pools fork from, ~1 s once per process); every repeat's own pool start is in its time",
     }
 
 
@@ -85,6 +103,7 @@ def _bare_parallel(runs: int) -> float:
 
 def _efficiency(quick: bool, **engine) -> dict:
     runs = 150 if quick else 600
+    _first_pool_ready_s()  # the forkserver, once per process (as for campaign_rigid_runs_per_s)
     _timed(_campaign(8), workers=1)
     ratios, vs_bare, t1s, t2s, tbs = [], [], [], [], []
     for _ in range(1 if quick else REPEATS):

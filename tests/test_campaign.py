@@ -191,6 +191,21 @@ def test_24_runs_give_identical_rows_with_1_worker_2_local_workers_and_dask(tmp_
         assert Store(tmp_path / other).read().equals(one), other
 
 
+def test_pool_processes_take_the_environment_and_folder_of_the_moment_the_pool_starts(tmp_path, monkeypatch):
+    # The forkserver serving the pools outlives them: a later pool's processes must still see this
+    # process's environment and working directory as they are now (e.g. HBR_CACHE_DIR), not the
+    # server's from its start.
+    from hbr.campaign.engine import LocalPoolEngine
+
+    with LocalPoolEngine(2) as eng:  # starts the server if no earlier test did
+        assert eng._pool.submit(os.getpid).result() != os.getpid()
+    monkeypatch.setenv("HBR_TEST_POOL_ENV", "second pool")
+    monkeypatch.chdir(tmp_path)
+    with LocalPoolEngine(2) as eng:
+        assert eng._pool.submit(os.getenv, "HBR_TEST_POOL_ENV").result() == "second pool"
+        assert eng._pool.submit(os.getcwd).result() == str(tmp_path)
+
+
 def test_a_longer_campaign_extends_a_shorter_one(tmp_path):
     run(short_campaign(runs=6), tmp_path / "short")
     st = resume(tmp_path / "short", runs=10)

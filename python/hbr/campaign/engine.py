@@ -7,8 +7,9 @@ run's rows depend on its number and the spec only, so every engine and worker co
 rows, bit for bit.
 
 - ``"inprocess"``: this process, one chunk after another (``workers=1``).
-- ``"local"``: a pool of ``workers`` processes on this machine (started with "spawn": no state forked
-  from the parent, the core's thread pools included).
+- ``"local"``: a pool of ``workers`` processes on this machine, forked from a "forkserver" that has
+  imported hbr (where the platform has one; "spawn" elsewhere): no state forked from the parent, the
+  core's thread pools included, and a worker ready in ~30 ms rather than ~1 s once the server runs.
 - ``"dask"``: Dask distributed — a ``LocalCluster`` of ``workers`` single-threaded processes, the
   scheduler at ``scheduler`` (an address, e.g. ``tcp://10.0.0.5:8786``) or a given
   ``dask.distributed.Client``. Every worker must have hbr installed (same version).
@@ -16,6 +17,7 @@ rows, bit for bit.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 from hbr.campaign.spec import Campaign
@@ -46,21 +48,59 @@ class InProcessEngine:
             yield write_chunk(campaign, runs, store_path, history_dir)
 
 
+#: What the forkserver imports before it forks a pool's processes: everything a chunk needs.
+PRELOAD = ["hbr.campaign.worker"]
+
+
+def pool_context():
+    """The multiprocessing context of the local pool: "forkserver" preloading :data:`PRELOAD` where the
+    platform has it, else "spawn". The server starts with the first pool of this process (importing hbr
+    there takes about a second, as a spawned process would) and serves every later pool: their
+    processes fork from it with hbr imported (~30 ms to a worker's first chunk against 0.8-1.3 s
+    spawned; 600 paper runs on 2 workers 2.8-3.3 s against 3.3-4.4 s, alternated, 2026-12-25). It
+    forks from a process that has only imported modules, never from this one (whose thread pools
+    may be running)."""
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD)  # no effect once the server runs (its modules are loaded)
+    return ctx
+
+
+def _adopt(environ: dict[str, str], path: list[str], cwd: str) -> None:
+    """A pool process takes this process's environment, ``sys.path`` and working directory as they are
+    when the pool starts (a forkserver's children would otherwise have the server's, from its start):
+    e.g. ``HBR_CACHE_DIR`` set between two campaigns reaches the second one's workers."""
+    import sys
+
+    os.environ.clear()
+    os.environ.update(environ)
+    sys.path[:] = path
+    os.chdir(cwd)
+
+
 class LocalPoolEngine:
-    """Chunks run on ``workers`` local processes: this one and a pool of ``workers - 1`` (started with
-    "spawn"). This process takes chunks too while the pool starts (importing hbr in a fresh process
-    takes about a second) and whenever it has nothing to collect: a worker started from scratch would
-    leave a core idle that long."""
+    """Chunks run on ``workers`` local processes: this one and a pool of ``workers - 1``
+    (:func:`pool_context`). This process takes chunks too while the pool starts (the first pool of a
+    process imports hbr in a fresh one, about a second) and whenever it has nothing to collect: a
+    worker that has not started would leave a core idle that long."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self._pool = None
 
     def __enter__(self) -> LocalPoolEngine:
-        import multiprocessing
+        import sys
         from concurrent.futures import ProcessPoolExecutor
 
-        self._pool = ProcessPoolExecutor(self.workers - 1, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(
+            self.workers - 1,
+            mp_context=pool_context(),
+            initializer=_adopt,
+            initargs=(dict(os.environ), list(sys.path), os.getcwd()),
+        )
         return self
 
     def __exit__(self, *exc: object) -> None:
