@@ -162,9 +162,8 @@ def metric_rows_many(
                 if isinstance(seat, Mapping)
                 else f"seat must be a mapping {{passenger: {{axis: acceleration array}}}}{where}"
             )
-    fs, threads, (iso_m, paper_m), tau = _check_options(
-        fs, threads, ("iso2631", "paper"), running, tau, delta, exposure_s
-    )
+    options = _check_options(fs, ("iso2631", "paper"), exposure_s, delta, tau, running, exact, threads)
+    iso_m, paper_m = options.methods
     # One pool for both evaluations of every record: the seat signals by ISO 2631-1 (with the health
     # and Annex D lines), the human ones by the paper's method — the bus's roll and pitch, which both
     # use, are checked and stacked once.
@@ -172,18 +171,12 @@ def metric_rows_many(
     where = _set_suffixes(n)
     reports = _evaluate_sets(
         [seat for _, seat in records] + [seat if human is None else human for human, seat in records],
-        fs,
+        options,
         [[iso_m]] * n + [[paper_m]] * n,
         [True] * n + [False] * n,
         [motion_sickness] * n + [False] * n,
         where + where,
         stages=[range(n), range(n, 2 * n)],  # refused as the two evaluations would be, ISO's first
-        exposure_s=exposure_s,
-        delta=delta,
-        tau=tau,
-        running=running,
-        exact=exact,
-        threads=threads,
     )
     iso, paper = reports[:n], reports[n:]
     return [_rows(p, s, exact) for p, s in zip(paper, iso, strict=True)]

@@ -312,22 +312,11 @@ def evaluate_many(
     the passes of a Monte Carlo campaign — spend most of their time on otherwise. Each set is its own
     evaluation (its own default exposure, its own passengers); the options are :func:`evaluate`'s and
     apply to every set. A bad set is refused before any work, the message ending "(set i)"."""
-    fs, threads, method_objs, tau = _check_options(fs, threads, methods, running, tau, delta, exposure_s)
+    options = _check_options(fs, methods, exposure_s, delta, tau, running, exact, threads)
     sets = list(signal_sets)
     n = len(sets)
     return _evaluate_sets(
-        sets,
-        fs,
-        [method_objs] * n,
-        [bool(health)] * n,
-        [motion_sickness] * n,
-        _set_suffixes(n),
-        exposure_s=exposure_s,
-        delta=delta,
-        tau=tau,
-        running=running,
-        exact=exact,
-        threads=threads,
+        sets, options, [options.methods] * n, [bool(health)] * n, [motion_sickness] * n, _set_suffixes(n)
     )
 
 
@@ -336,11 +325,25 @@ def _set_suffixes(n: int) -> list[str]:
     return [f" (set {i})" if n > 1 else "" for i in range(n)]
 
 
+@dataclass(frozen=True)
+class _Options:
+    """:func:`evaluate_many`'s options once checked (:func:`_check_options`); units as there."""
+
+    fs: float
+    methods: list[Method]
+    exposure_s: float | None
+    delta: float
+    tau: float
+    running: str
+    exact: bool
+    threads: int
+
+
 def _check_options(
-    fs: float, threads: int, methods: Iterable[str], running: str, tau: float, delta: float,
-    exposure_s: float | None,
-) -> tuple[float, int, list[Method], float]:  # fmt: skip
-    """:func:`evaluate_many`'s options checked before any work: (fs, threads, the methods, tau)."""
+    fs: float, methods: Iterable[str], exposure_s: float | None, delta: float, tau: float, running: str,
+    exact: bool, threads: int,
+) -> _Options:  # fmt: skip
+    """:func:`evaluate_many`'s options checked before any work."""
     fs = check_fs(fs)
     threads = check.integer("threads", threads, lo=1)
     if isinstance(methods, str):
@@ -354,32 +357,27 @@ def _check_options(
     _check_delta(delta)
     if exposure_s is not None:
         a8(1.0, exposure_s)  # validates the exposure before any work
-    return fs, threads, method_objs, tau
+    return _Options(fs, method_objs, exposure_s, delta, tau, running, bool(exact), threads)
 
 
 def _evaluate_sets(
     sets: list[Mapping[str, Mapping[str, object]]],
-    fs: float,
+    options: _Options,
     methods_of: list[list[Method]],
     health_of: list[bool],
     motion_sickness_of: list[bool | None],
     where_of: list[str],
-    *,
     stages: list[range] | None = None,
-    exposure_s: float | None,
-    delta: float,
-    tau: float,
-    running: str,
-    exact: bool,
-    threads: int,
 ) -> list[ComfortReport]:
-    """The reports of ``sets`` (options checked by :func:`_check_options`), set i by ``methods_of[i]``
+    """The reports of ``sets`` under ``options`` (but its methods), set i by ``methods_of[i]``
     with its health lines when ``health_of[i]`` and its Annex D choice ``motion_sickness_of[i]``, all
     the sets' signals weighted and measured in one pool; a refusal of set i ends with ``where_of[i]``.
     ``stages``: consecutive ranges of the sets checked one after the other (default: all at once), so
     that sets standing for separate evaluations are refused in the order those would refuse them. One
     array object given for several signals (a bus's roll and pitch shared by its passengers and their
     records) is checked once."""
+    o = options
+    fs, exposure_s, delta, tau, running = o.fs, o.exposure_s, o.delta, o.tau, o.running
     # A passenger of set i is (i, name) below: the sets share one pool of weighting and measuring jobs.
     prepared: dict[tuple[int, str], dict[str, np.ndarray]] = {}
     durations: list[float] = [0.0] * len(sets)
@@ -437,8 +435,8 @@ def _evaluate_sets(
         return []
     exposures = [d if exposure_s is None else float(exposure_s) for d in durations]
 
-    run = run_exact if exact else run_fast
-    done = run(list(jobs), prepared, fs, tau, running, threads)  # type: ignore[arg-type]
+    run = run_exact if options.exact else run_fast
+    done = run(list(jobs), prepared, fs, tau, running, options.threads)  # type: ignore[arg-type]
 
     def total(key: tuple[int, str], m: Method) -> float:
         sig = prepared[key]
