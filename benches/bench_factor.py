@@ -179,10 +179,12 @@ def factor_time_vs_cholmod(quick: bool) -> dict:
 
     t_hbr = repeat_times(hbr_all_in, repeats)
     f = last.pop("f")
+    # hbr's refactorisation in the factor's own memory, all-in: what CHOLMOD's cholesky_inplace does.
+    t_ref = repeat_times(lambda: f.refactor(A), repeats)
     numeric = f.timings["factor_s"]
     sym_seq = linalg.analyse(A, ordering=sym.perm, parallel=False)
     f_seq = linalg.cholesky(A, symbolic=sym_seq)
-    th, tc, ts = (stats(t) for t in (t_hbr, t_chol, t_chol_same))
+    th, tc, ts, tr = (stats(t) for t in (t_hbr, t_chol, t_chol_same, t_ref))
     res = {
         "value": round(tc["median"] / th["median"], 3),
         "unit": "speed-up",
@@ -197,6 +199,11 @@ def factor_time_vs_cholmod(quick: bool) -> dict:
         "hbr_all_in_s_min_max": [round(th["min"], 3), round(th["max"], 3)],
         "hbr_numeric_s_last": round(numeric, 3),
         "hbr_all_in_over_numeric": round(th["median"] / numeric, 3),
+        "hbr_refactor_all_in_s": round(tr["median"], 3),
+        "hbr_refactor_all_in_s_min_max": [round(tr["min"], 3), round(tr["max"], 3)],
+        "refactor_speedup": round(tc["median"] / tr["median"], 3),
+        "refactor_meaning": "CHOLMOD's cholesky_inplace / hbr CholeskyFactor.refactor(A) (both in the "
+        "factor's own memory, all-in)",
         "cholmod_s": round(tc["median"], 3),
         "cholmod_s_min_max": [round(tc["min"], 3), round(tc["max"], 3)],
         "cholmod_on_hbr_ordering_s": round(ts["median"], 3),

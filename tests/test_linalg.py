@@ -158,3 +158,32 @@ def test_bad_input_raises_value_error():
     other = A + sp.csc_matrix(([1.0, 1.0], ([0, n - 1], [n - 1, 0])), shape=(n, n))
     with pytest.raises(ValueError, match="pattern"):
         f.refactor(other)
+
+
+def test_a_canonical_input_is_used_unchanged_and_any_other_is_canonicalised():
+    A, xyz = grid(6, 5, 4, seed=2)
+    b = np.random.default_rng(5).standard_normal(A.shape[0])
+    arrays = [a.copy() for a in (A.indptr, A.indices, A.data)]
+    x = linalg.cholesky(A, node_xyz=xyz).solve(b)
+    # Nothing of the user's matrix is written to (it is read where it is).
+    for kept, now in zip(arrays, (A.indptr, A.indices, A.data), strict=True):
+        np.testing.assert_array_equal(kept, now)
+    # The same matrix as shuffled COO triplets with every value split in two, as CSR, and as CSC with
+    # each column's entries reversed: converted into a copy, summed and sorted, the same solution to
+    # round-off (the split values sum in another order).
+    C = A.tocoo()
+    order = np.random.default_rng(1).permutation(C.nnz)
+    rows, cols, vals = C.row[order], C.col[order], C.data[order]
+    D = sp.coo_matrix(
+        (np.concatenate([0.25 * vals, 0.75 * vals]), (np.tile(rows, 2), np.tile(cols, 2))), shape=A.shape
+    )
+    R = A.copy()
+    for j in range(A.shape[1]):
+        s, e = A.indptr[j], A.indptr[j + 1]
+        R.indices[s:e], R.data[s:e] = A.indices[s:e][::-1], A.data[s:e][::-1]
+    R.has_sorted_indices = False
+    assert not R.has_canonical_format
+    for M in (D, D.tocsr(), R):
+        y = linalg.cholesky(M, node_xyz=xyz).solve(b)
+        np.testing.assert_allclose(y, x, rtol=1e-9, atol=1e-12 * np.abs(x).max())
+    assert rel_res(A, x, b) < 1e-10

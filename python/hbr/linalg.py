@@ -54,9 +54,13 @@ def _canonical(A: object, name: str = "A") -> sp.csc_matrix:
         raise ValueError(f"{name} must be a non-empty square matrix; got shape {A.shape}")
     if np.iscomplexobj(A.data):
         raise ValueError(f"{name} must be real; got dtype {A.dtype}")
-    A = sp.csc_matrix(A, dtype=np.float64, copy=True)
-    A.sum_duplicates()
-    A.sort_indices()
+    # A canonical float64 CSC input is used as it is (nothing below writes to it); anything else is
+    # converted into a copy of its own, summed and sorted.
+    canonical = sp.issparse(A) and A.format == "csc" and A.dtype == np.float64 and A.has_canonical_format
+    A = sp.csc_matrix(A, dtype=np.float64, copy=not canonical)
+    if not canonical:
+        A.sum_duplicates()
+        A.sort_indices()
     if not np.all(np.isfinite(A.data)):
         bad = int(np.count_nonzero(~np.isfinite(A.data)))
         raise ValueError(f"{name} has {bad} non-finite stored values (NaN or inf); all values must be finite")

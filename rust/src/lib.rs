@@ -12,6 +12,7 @@
     clippy::needless_range_loop
 )]
 
+pub mod buffer;
 pub mod build_info;
 pub mod dynamics;
 pub mod error;

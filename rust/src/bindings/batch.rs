@@ -10,9 +10,9 @@ use std::sync::Arc;
 
 use super::dynamics::{histories, profile_of, run_watched};
 use super::vehicle_input::vehicle_run;
+use crate::buffer::Buffer;
 use crate::dynamics::{
-    simulate_batch, BatchOptions, BatchOutput, BatchRun, HistoryBuffer, Newmark, PassOptions,
-    Record,
+    simulate_batch, BatchOptions, BatchOutput, BatchRun, Newmark, PassOptions, Record,
 };
 
 fn field<'py, T: FromPyObjectOwned<'py>>(
@@ -143,7 +143,7 @@ fn simulate_batch_py<'py>(
 /// (the arrays' base object; not a module attribute).
 #[pyclass(name = "BatchSlab", module = "hbr._core", frozen)]
 struct SlabOwner {
-    slab: Arc<HistoryBuffer>,
+    slab: Arc<Buffer>,
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

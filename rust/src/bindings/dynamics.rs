@@ -10,9 +10,10 @@ use pyo3::types::{PyDict, PyList};
 
 use super::road_input::{linear_road_input, surface_of};
 use super::vehicle_input::vehicle_run;
+use crate::buffer::Buffer;
 use crate::dynamics::{
-    footprint_weights, simulate_pass, Contact, Coupling, Footprint, HistoryBuffer, Newmark,
-    PassOptions, RigidRoad, Road, RoughnessProfile, VehicleModel, VehicleOutput, VEHICLE_HISTORIES,
+    footprint_weights, simulate_pass, Contact, Coupling, Footprint, Newmark, PassOptions,
+    RigidRoad, Road, RoughnessProfile, VehicleModel, VehicleOutput, VEHICLE_HISTORIES,
 };
 
 fn to_2d(py: Python<'_>, data: Vec<f64>, rows: usize, cols: usize) -> PyResult<Bound<'_, PyAny>> {
@@ -398,7 +399,7 @@ pub(crate) fn run_watched<T: Send>(
 /// Owns a vehicle's history buffer; the numpy arrays of [`histories`] are views of it (their base).
 #[pyclass(name = "HistoryBuffer", module = "hbr._core", frozen)]
 pub(crate) struct HistoryOwner {
-    pub(crate) buf: HistoryBuffer,
+    pub(crate) buf: Buffer,
 }
 
 /// The dict of (n_samples, width) arrays of one vehicle, each a view of the one buffer (no copy).

@@ -14,7 +14,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::dynamics::history::HistoryBuffer;
+use crate::buffer::Buffer;
 use crate::dynamics::newmark::Newmark;
 use crate::dynamics::output::VehicleOutput;
 use crate::dynamics::pass::{simulate_pass, PassOptions};
@@ -91,7 +91,7 @@ pub enum BatchOutput {
     Accelerations {
         n_dof: usize,
         n_samples: usize,
-        slab: Arc<HistoryBuffer>,
+        slab: Arc<Buffer>,
         start: usize,
     },
 }

@@ -6,7 +6,6 @@
 //! * [`road`] — what a road must answer each step, and the rigid road.
 //! * [`linear_road`] — a flexible road from sparse M, C, K and its surface (the FE pavement, reduced roads).
 //! * [`snapshots`] — a flexible road's displacement field kept every k-th step.
-//! * [`history`] — zeroed history buffers (huge-page backed on Linux when large).
 //! * [`history_product`] — the flexible road's Newmark history term M·xm + C·xc.
 //! * [`batch`] — many rigid-road runs of one vehicle in lockstep (a campaign's inner loop).
 //! * [`pass`] — one whole pass: all vehicles, all steps, one call; its general loop.
@@ -16,7 +15,6 @@
 
 pub mod batch;
 mod contact;
-pub mod history;
 pub mod history_product;
 pub mod linear_road;
 pub mod newmark;
@@ -30,7 +28,6 @@ pub mod vehicle;
 
 pub use crate::fe::surface::{footprint_weights, Surface};
 pub use batch::{simulate_batch, BatchOptions, BatchOutput, BatchRun, Record};
-pub use history::HistoryBuffer;
 pub use linear_road::LinearRoad;
 pub use newmark::Newmark;
 pub use output::{PassOutput, VehicleOutput, VEHICLE_HISTORIES};

@@ -1,15 +1,15 @@
 //! What a pass returns: each vehicle's time histories in one buffer, and the pass's own record.
 
-use crate::dynamics::history::HistoryBuffer;
+use crate::buffer::Buffer;
 
 /// Time histories of one vehicle, row-major (sample, DOF) or (sample, contact), all in one buffer
-/// (one allocation, huge-page backed when large: see [`HistoryBuffer`]).
+/// (one allocation, huge-page backed when large: see [`Buffer`]).
 #[derive(Debug, Clone)]
 pub struct VehicleOutput {
     pub n_dof: usize,
     pub n_contacts: usize,
     pub n_samples: usize,
-    buf: HistoryBuffer,
+    buf: Buffer,
 }
 
 /// The histories of a vehicle, in buffer order: name and values per sample.
@@ -35,7 +35,7 @@ pub struct HistoriesMut<'a> {
 }
 
 impl VehicleOutput {
-    /// Histories of unspecified contents ([`HistoryBuffer::for_overwrite`]), for a pass that writes
+    /// Histories of unspecified contents ([`Buffer::for_overwrite`]), for a pass that writes
     /// every value of every history (a large buffer dropped earlier is reused without zeroing).
     pub fn for_overwrite(n_dof: usize, n_contacts: usize, n_samples: usize) -> Self {
         let len = n_samples * (3 * n_dof + 4 * n_contacts);
@@ -43,7 +43,7 @@ impl VehicleOutput {
             n_dof,
             n_contacts,
             n_samples,
-            buf: HistoryBuffer::for_overwrite(len),
+            buf: Buffer::for_overwrite(len),
         }
     }
 
@@ -123,7 +123,7 @@ impl VehicleOutput {
     }
 
     /// The whole buffer (for bindings that expose the histories as views of one allocation).
-    pub fn into_buffer(self) -> HistoryBuffer {
+    pub fn into_buffer(self) -> Buffer {
         self.buf
     }
 }

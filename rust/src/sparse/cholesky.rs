@@ -33,6 +33,7 @@ use faer::sparse::linalg::SymbolicSupernodalParams;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Par, Side};
 
+use crate::buffer::Buffer;
 use crate::error::{HbrError, Result};
 use crate::memory::Budget;
 use crate::sparse::numeric::{UpdateLists, MAX_SCHUR_VALUES};
@@ -226,15 +227,13 @@ impl SparseCholesky {
         symbolic: &Arc<Symbolic>,
         a: SparseColMatRef<'_, usize, f64>,
     ) -> Result<Factor> {
-        let mut values = Vec::new();
-        values.try_reserve_exact(symbolic.len_val).map_err(|_| {
+        let values = Buffer::try_zeroed(symbolic.len_val).ok_or_else(|| {
             HbrError::Memory(format!(
                 "could not allocate {} values ({:.3} GB) for the Cholesky factor",
                 symbolic.len_val,
                 8.0 * symbolic.len_val as f64 / 1e9
             ))
         })?;
-        values.resize(symbolic.len_val, 0.0);
         let mut f = Factor::unfactored(Arc::clone(symbolic), values, *self);
         f.refactor(a)?;
         Ok(f)
@@ -328,8 +327,19 @@ impl Symbolic {
         }
     }
     pub(super) fn check_pattern(&self, a: SymbolicSparseColMatRef<'_, usize>) -> Result<()> {
-        let (cp, ri) = compact_pattern(a);
-        if a.nrows() != self.n || a.ncols() != self.n || cp != self.col_ptr || ri != self.row_idx {
+        // A compact pattern (no column lengths, the usual input) is compared where it is.
+        let same = a.nrows() == self.n
+            && a.ncols() == self.n
+            && match a.col_nnz() {
+                None => {
+                    a.col_ptr() == self.col_ptr.as_slice() && a.row_idx() == self.row_idx.as_slice()
+                }
+                Some(_) => {
+                    let (cp, ri) = compact_pattern(a);
+                    cp == self.col_ptr && ri == self.row_idx
+                }
+            };
+        if !same {
             return Err(HbrError::invalid(
                 "A",
                 format!(

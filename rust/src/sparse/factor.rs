@@ -2,6 +2,7 @@
 //! [`crate::sparse::cholesky`]): faer's supernodal or simplicial LLᵀ, or the tree-parallel numeric phase
 //! ([`crate::sparse::numeric`]); the residual self-check after every factorisation; the solves.
 
+use std::borrow::Cow;
 use std::sync::atomic::Ordering as AtomicOrdering;
 use std::sync::Arc;
 use std::time::Instant;
@@ -13,6 +14,7 @@ use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholeskyRaw};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
+use crate::buffer::Buffer;
 use crate::error::{HbrError, Result};
 use crate::sparse::cholesky::{SparseCholesky, Symbolic};
 use crate::sparse::grid::SplitMix64;
@@ -23,7 +25,8 @@ use crate::sparse::solve::MAX_COLUMNS;
 #[derive(Debug)]
 pub struct Factor {
     symbolic: Arc<Symbolic>,
-    values: Vec<f64>,
+    /// L's values (huge-page backed when large: a fresh factor's 0.6 GB are faulted in 2 MB at a time).
+    values: Buffer,
     settings: SparseCholesky,
     residual: f64,
     factor_seconds: f64,
@@ -36,7 +39,7 @@ impl Factor {
     /// makes it usable.
     pub(super) fn unfactored(
         symbolic: Arc<Symbolic>,
-        values: Vec<f64>,
+        values: Buffer,
         settings: SparseCholesky,
     ) -> Self {
         Factor {
@@ -109,7 +112,7 @@ impl Factor {
         let res: std::result::Result<(), usize> = if let Some((up, plan, sn, inv)) = tree {
             self.path = "tree-parallel";
             let pl = PermutedLower::new(sym.n, cp, ri, &vals, inv);
-            factorize_tree_parallel(sn, plan, up, &pl, &mut self.values, par)
+            factorize_tree_parallel(sn, plan, up, &pl, self.values.as_mut_slice(), par)
         } else {
             self.path = if matches!(par, Par::Seq) {
                 "faer-sequential"
@@ -127,7 +130,7 @@ impl Factor {
             })?;
             sym.inner
                 .factorize_numeric_llt(
-                    &mut self.values,
+                    self.values.as_mut_slice(),
                     a,
                     Side::Lower,
                     LltRegularization::default(),
@@ -141,7 +144,7 @@ impl Factor {
         if res.is_ok() {
             if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&sym.plan, sym.inner.raw())
             {
-                plan.pack(sn, &mut self.values);
+                plan.pack(sn, self.values.as_mut_slice());
             }
         }
         self.factor_seconds = t0.elapsed().as_secs_f64();
@@ -229,7 +232,7 @@ impl Factor {
                 x.extend(fwd.iter().flat_map(|&old| {
                     (c0..c0 + kp).map(move |j| if j < c0 + k { b[(old, j)] } else { 0.0 })
                 }));
-                plan.solve(sn, &self.values, &mut x, kp, parallel);
+                plan.solve(sn, self.values.as_slice(), &mut x, kp, parallel);
                 for (i, &new) in inv.iter().enumerate() {
                     for j in 0..k {
                         rhs[(i, c0 + j)] = x[new * kp + j];
@@ -241,7 +244,7 @@ impl Factor {
         }
         let req = sym.inner.solve_in_place_scratch::<f64>(rhs.ncols(), par);
         let mut mem = MemBuffer::new(req);
-        LltRef::new(&sym.inner, &self.values).solve_in_place_with_conj(
+        LltRef::new(&sym.inner, self.values.as_slice()).solve_in_place_with_conj(
             Conj::No,
             rhs,
             par,
@@ -257,7 +260,7 @@ impl Factor {
         let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&sym.plan, sym.inner.raw()) else {
             panic!("not a supernodal factor");
         };
-        let faer_values = plan.unpack(sn, &self.values);
+        let faer_values = plan.unpack(sn, self.values.as_slice());
         let req = sym
             .inner
             .solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq);
@@ -301,12 +304,16 @@ impl Factor {
     }
 }
 
-fn compact_values(a: SparseColMatRef<'_, usize, f64>) -> Vec<f64> {
+fn compact_values<'a>(a: SparseColMatRef<'a, usize, f64>) -> Cow<'a, [f64]> {
+    let cp = a.symbolic().col_ptr();
+    if a.symbolic().col_nnz().is_none() {
+        return Cow::Borrowed(&a.val()[cp[0]..cp[a.ncols()]]);
+    }
     let mut v = Vec::with_capacity(a.compute_nnz());
     for j in 0..a.ncols() {
         v.extend_from_slice(a.val_of_col(j));
     }
-    v
+    Cow::Owned(v)
 }
 
 /// `y = A x` for a matrix stored with both triangles.

@@ -278,6 +278,42 @@ fn refactor_with_new_shift_reuses_symbolic() {
 }
 
 #[test]
+fn a_matrix_with_column_lengths_factors_as_its_compact_self() {
+    // The same matrix stored with a gap after each column (faer's per-column lengths; the gaps hold
+    // an out-of-pattern row and NaN, never read): its pattern is recognised as the analysed one and
+    // its values give the compact matrix's factor bit for bit.
+    use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+    let p = grid_problem(10, 6, 5, 3, 0.0);
+    let n = p.a.nrows();
+    let (mut cp, mut nnz, mut ri, mut val) = (vec![0usize], vec![], vec![], vec![]);
+    for j in 0..n {
+        let rows = p.a.symbolic().row_idx_of_col_raw(j);
+        ri.extend_from_slice(rows);
+        val.extend_from_slice(p.a.val_of_col(j));
+        nnz.push(rows.len());
+        ri.push(0);
+        val.push(f64::NAN);
+        cp.push(ri.len());
+    }
+    let gappy = SparseColMatRef::new(
+        SymbolicSparseColMatRef::new_checked(n, n, &cp, Some(&nnz), &ri),
+        &val,
+    );
+    let chol = SparseCholesky::parallel();
+    let s = chol
+        .analyse(p.a.symbolic(), &p.nested_dissection())
+        .unwrap();
+    let f = chol.factorize(&s, p.a.as_ref()).unwrap();
+    let g = chol.factorize(&s, gappy).unwrap();
+    let b = random_vec(n, 4);
+    let (mut x, mut y) = (b.clone(), b.clone());
+    f.solve_in_place(&mut x).unwrap();
+    g.solve_in_place(&mut y).unwrap();
+    assert_eq!(x, y);
+    assert!(p.relative_residual(&x, &b) < 1e-10);
+}
+
+#[test]
 fn memory_refusal_before_numeric_work() {
     let p = grid_problem(16, 10, 8, 4, 0.0);
     let ord = p.nested_dissection();

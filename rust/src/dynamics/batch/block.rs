@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use super::{BatchOutput, Record};
-use crate::dynamics::history::HistoryBuffer;
+use crate::buffer::Buffer;
 use crate::dynamics::newmark::{advance_lanes, Newmark};
 use crate::dynamics::output::VehicleOutput;
 use crate::dynamics::pass::{diverged, in_bounds, new_lives, start_at_rest, Live, PassOptions};
@@ -38,7 +38,7 @@ pub(super) struct Lane<'p> {
     /// The vehicle; its `out` holds sample 0 only until the block starts ([`Lane::allocate`]).
     live: Live,
     /// Record::Accelerations: where its accelerations, (samples, DOF), start in its block's slab.
-    a: Option<(Arc<HistoryBuffer>, usize)>,
+    a: Option<(Arc<Buffer>, usize)>,
     record: Record,
     n_steps: usize,
     profile: &'p RoughnessProfile,
@@ -157,7 +157,7 @@ fn step_block_body(block: &mut [&mut Lane], nm: &Newmark, cancel: Option<&Atomic
     // The accelerations of all the block's runs in one buffer: a few huge pages instead of a page
     // fault every 4 KB of each run's own (a run of 10 000 steps keeps 1 MB).
     // Each run writes all its rows (a run that stops early is an error, its rows never read).
-    let mut slab = HistoryBuffer::for_overwrite(block.iter().map(|l| l.slab_len()).sum());
+    let mut slab = Buffer::for_overwrite(block.iter().map(|l| l.slab_len()).sum());
     let mut starts = Vec::with_capacity(block.len());
     let mut regions: Vec<&mut [f64]> = Vec::with_capacity(block.len());
     let mut rest = slab.as_mut_slice();

@@ -1,20 +1,21 @@
-//! Buffers for time histories.
+//! Large buffers of f64: time histories and Cholesky factors.
 //!
-//! A 10 s pass of a bus at dt = 1 ms writes about 5 MB of history. Fresh memory is faulted in page
-//! by page on first write, and on virtual machines a 4 KB page fault costs about 2 µs: the faults of
-//! one rigid pass (~1000) cost as much as its integration. On Linux, buffers of 4 MB and more are
+//! A 10 s pass of a bus at dt = 1 ms writes about 5 MB of history, the factor of the default-mesh
+//! road 0.6 GB. Fresh memory is faulted in page by page on first write, and on virtual machines a
+//! 4 KB page fault costs about 2 µs: the faults of one rigid pass (~1000) cost as much as its
+//! integration, those of a factor's values 0.4-1.3 s of a 3-6 s factorisation. On Linux, buffers of 4 MB and more are
 //! therefore mapped at a 2 MB boundary and advised for transparent huge pages (`MADV_HUGEPAGE`),
 //! which turns a thousand faults into a few. Elsewhere, or when the kernel declines, the buffer is an
 //! ordinary zeroed allocation; the contents are the same either way.
 //!
 //! Even huge pages are zeroed by the kernel on first touch (5 MB written before the pass writes
-//! them). A pass that writes every value of its histories asks for [`HistoryBuffer::for_overwrite`]:
+//! them). A pass that writes every value of its histories asks for [`Buffer::for_overwrite`]:
 //! a mapped buffer dropped earlier in the process (its results no longer referenced) is reused as it
 //! is, already faulted in and often still in the last-level cache. Dropped mapped buffers are kept for
 //! that up to [`POOL_BYTES`] in all; the rest are unmapped.
 
 /// A zero-initialised buffer of f64 that does not move while it lives.
-pub struct HistoryBuffer {
+pub struct Buffer {
     inner: Inner,
 }
 
@@ -28,23 +29,34 @@ enum Inner {
 const HUGE_THRESHOLD: usize = 4 << 20;
 
 /// At most this many bytes of dropped mapped buffers are kept for reuse by
-/// [`HistoryBuffer::for_overwrite`].
+/// [`Buffer::for_overwrite`].
 pub const POOL_BYTES: usize = 128 << 20;
 
-impl HistoryBuffer {
-    /// `len` zeros.
+impl Buffer {
+    /// `len` zeros (an allocation failure aborts, as `vec!` does).
     pub fn zeroed(len: usize) -> Self {
+        Self::try_zeroed(len).unwrap_or_else(|| Buffer {
+            inner: Inner::Heap(vec![0.0; len]),
+        })
+    }
+
+    /// `len` zeros, or None when the memory cannot be had (for a caller that reports it rather than
+    /// abort).
+    pub fn try_zeroed(len: usize) -> Option<Self> {
         #[cfg(target_os = "linux")]
-        if len * std::mem::size_of::<f64>() >= HUGE_THRESHOLD {
+        if len.checked_mul(std::mem::size_of::<f64>())? >= HUGE_THRESHOLD {
             if let Some(m) = mapped::Mapped::new(len) {
-                return HistoryBuffer {
+                return Some(Buffer {
                     inner: Inner::Mapped(m),
-                };
+                });
             }
         }
-        HistoryBuffer {
-            inner: Inner::Heap(vec![0.0; len]),
-        }
+        let mut v = Vec::new();
+        v.try_reserve_exact(len).ok()?;
+        v.resize(len, 0.0);
+        Some(Buffer {
+            inner: Inner::Heap(v),
+        })
     }
 
     /// `len` values of unspecified contents (zeros, or the finite or non-finite values of an earlier
@@ -55,7 +67,7 @@ impl HistoryBuffer {
         #[cfg(target_os = "linux")]
         if len * std::mem::size_of::<f64>() >= HUGE_THRESHOLD {
             if let Some(m) = mapped::take(len) {
-                return HistoryBuffer {
+                return Buffer {
                     inner: Inner::Mapped(m),
                 };
             }
@@ -85,18 +97,18 @@ impl HistoryBuffer {
     }
 }
 
-impl std::fmt::Debug for HistoryBuffer {
+impl std::fmt::Debug for Buffer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "HistoryBuffer({} values, mapped: {})",
+            "Buffer({} values, mapped: {})",
             self.as_slice().len(),
             self.is_mapped()
         )
     }
 }
 
-impl Drop for HistoryBuffer {
+impl Drop for Buffer {
     fn drop(&mut self) {
         #[cfg(target_os = "linux")]
         if let Inner::Mapped(m) = std::mem::replace(&mut self.inner, Inner::Heap(Vec::new())) {
@@ -105,9 +117,9 @@ impl Drop for HistoryBuffer {
     }
 }
 
-impl Clone for HistoryBuffer {
+impl Clone for Buffer {
     fn clone(&self) -> Self {
-        let mut b = HistoryBuffer::zeroed(self.as_slice().len());
+        let mut b = Buffer::zeroed(self.as_slice().len());
         b.as_mut_slice().copy_from_slice(self.as_slice());
         b
     }
@@ -230,7 +242,7 @@ mod tests {
     #[test]
     fn buffers_are_zeroed_writable_and_cloned() {
         for len in [0usize, 7, 600_000] {
-            let mut b = HistoryBuffer::zeroed(len);
+            let mut b = Buffer::zeroed(len);
             assert_eq!(b.as_slice().len(), len);
             assert!(b.as_slice().iter().all(|&v| v == 0.0));
             for (i, v) in b.as_mut_slice().iter_mut().enumerate() {
@@ -250,14 +262,14 @@ mod tests {
     #[test]
     fn buffers_for_overwrite_have_their_length() {
         for len in [7usize, 600_000, 700_000, 3_000_000, 600_000] {
-            let mut b = HistoryBuffer::for_overwrite(len);
+            let mut b = Buffer::for_overwrite(len);
             assert_eq!(b.as_slice().len(), len);
             b.as_mut_slice().fill(1.5);
             assert!(b.as_slice().iter().all(|&v| v == 1.5));
             drop(b);
         }
         // Zeroed buffers stay zeroed after pooled ones were written.
-        let z = HistoryBuffer::zeroed(600_000);
+        let z = Buffer::zeroed(600_000);
         assert!(z.as_slice().iter().all(|&v| v == 0.0));
     }
 }
