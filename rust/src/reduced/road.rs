@@ -10,9 +10,10 @@
 //! 4. after the loop solves P: q₁ = q_free − Σ P_c·K̂⁻¹φ_c, then Newmark's q̇, q̈.
 //!
 //! With Rayleigh damping K̂ is diagonal and the free response is three per-coordinate factors formed
-//! at the start of the pass, so a step costs n_basis·(n_c·(footprint nodes + 3) + n_c(n_c+1)/2 + ~10)
-//! multiply-adds, in SIMD-friendly sweeps over buffers allocated once (rust/src/reduced/kernels.rs);
-//! otherwise K̂⁻¹ is a dense n_basis² matrix formed once.
+//! at the start of the pass; K̂⁻¹ is then applied inside the sweeps (no K̂⁻¹φ_c is formed), and the
+//! contacts go four at a time: d0 and v0 of four contacts in one sweep over their φ, the ten entries
+//! of G in another, the commit's Σ P_c K̂⁻¹φ_c in a third (rust/src/reduced/kernels.rs), over buffers
+//! allocated once. Otherwise K̂⁻¹ is a dense n_basis² matrix formed once and applied to each φ_c.
 
 use std::sync::Arc;
 
@@ -21,7 +22,7 @@ use crate::dynamics::road::{check_initial_state, ContactPlace, Road, RoadRespons
 use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
-use crate::reduced::kernels::{axpy, dot, dot2};
+use crate::reduced::kernels::{axpy, dot, dot2, dots2x4, sub_weighted4, wdot, weighted_gram4};
 use crate::reduced::track::Track;
 
 enum Effective {
@@ -43,6 +44,77 @@ fn dense_times(a: &[f64], x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// Rows c0..c0 + 4 of n_b values of `phi` (row-major, `nc` rows), `zeros` for those beyond nc.
+#[inline(always)]
+fn four_rows<'a>(
+    phi: &'a [f64],
+    nb: usize,
+    nc: usize,
+    c0: usize,
+    zeros: &'a [f64],
+) -> [&'a [f64]; 4] {
+    std::array::from_fn(|k| {
+        let c = c0 + k;
+        if c < nc {
+            &phi[c * nb..(c + 1) * nb]
+        } else {
+            zeros
+        }
+    })
+}
+
+/// A diagonal K̂'s answer at the contacts whose φ are the rows of `phi`: d0 = −φᵀq_free,
+/// v0 = −φᵀq̇_free, G = φᵀK̂⁻¹φ (`inv` = 1/K̂), H = a1·G. Four contacts a sweep (their d0 and v0 in
+/// one, every pair of G in another); pairs across groups one weighted product each.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn diagonal_response(
+    phi: &[f64],
+    nb: usize,
+    inv: &[f64],
+    q_free: &[f64],
+    v_free: &[f64],
+    zeros: &[f64],
+    a1: f64,
+    out: &mut RoadResponse,
+) {
+    let nc = out.d0.len();
+    for c0 in (0..nc).step_by(4) {
+        let r = four_rows(phi, nb, nc, c0, zeros);
+        let dv = dots2x4(r, q_free, v_free);
+        let g = weighted_gram4(r, inv);
+        let mut p = 0;
+        for k in 0..4 {
+            for l in k..4 {
+                let (ci, cj) = (c0 + k, c0 + l);
+                if cj < nc {
+                    out.g[ci * nc + cj] = g[p];
+                    out.g[cj * nc + ci] = g[p];
+                }
+                p += 1;
+            }
+            if c0 + k < nc {
+                out.d0[c0 + k] = -dv[k].0;
+                out.v0[c0 + k] = -dv[k].1;
+            }
+        }
+        for ci in c0..(c0 + 4).min(nc) {
+            for cj in (c0 + 4)..nc {
+                let g = wdot(
+                    &phi[ci * nb..(ci + 1) * nb],
+                    inv,
+                    &phi[cj * nb..(cj + 1) * nb],
+                );
+                out.g[ci * nc + cj] = g;
+                out.g[cj * nc + ci] = g;
+            }
+        }
+    }
+    for (h, g) in out.h.iter_mut().zip(&out.g) {
+        *h = a1 * g;
+    }
+}
+
 pub struct ReducedRoad {
     basis: Arc<ReducedBasis>,
     eff: Option<Effective>,
@@ -59,6 +131,8 @@ pub struct ReducedRoad {
     /// Per contact (row-major n_c × n_b): φ_c = Ψᵀw_c and K̂⁻¹φ_c.
     phi: Vec<f64>,
     kphi: Vec<f64>,
+    /// n_b zeros: the row that pads a group of fewer than four contacts in the diagonal sweeps.
+    zeros: Vec<f64>,
     record: Vec<usize>,
     history: Vec<f64>,
     initial: Option<Vec<f64>>,
@@ -92,6 +166,7 @@ impl ReducedRoad {
             tracks: Vec::new(),
             phi: Vec::new(),
             kphi: Vec::new(),
+            zeros: vec![0.0; nb],
             record,
             history: Vec::new(),
             initial: None,
@@ -297,6 +372,7 @@ impl ReducedRoad {
             tracks,
             phi,
             kphi,
+            zeros,
             ..
         } = self;
         let eff = eff
@@ -313,14 +389,9 @@ impl ReducedRoad {
             tracks[c]
                 .phi(basis, p.x, p.y, &p.footprint, phi_c)
                 .map_err(|msg| p.off_road(step, t, msg))?;
-            let kphi_c = &mut kphi[c * nb..(c + 1) * nb];
-            match eff {
-                Effective::Diagonal { inv, .. } => {
-                    for ((k, f), d) in kphi_c.iter_mut().zip(phi_c.iter()).zip(inv) {
-                        *k = f * d;
-                    }
-                }
-                Effective::Dense { inv, .. } => dense_times(inv, phi_c, kphi_c),
+            // K̂⁻¹φ_c is kept only when K̂⁻¹ is dense; a diagonal one is applied inside the sweeps.
+            if let Effective::Dense { inv, .. } = eff {
+                dense_times(inv, phi_c, &mut kphi[c * nb..(c + 1) * nb]);
             }
         }
         // Free response (M = I in these coordinates) and its Newmark velocity. (Slices of length
@@ -328,11 +399,16 @@ impl ReducedRoad {
         let (q, v, acc) = (&q[..nb], &v[..nb], &acc[..nb]);
         let (q_free, v_free) = (&mut q_free[..nb], &mut v_free[..nb]);
         match eff {
-            Effective::Diagonal { fq, fv, fa, .. } => {
+            Effective::Diagonal { inv, fq, fv, fa } => {
+                // q_free and its velocity in one sweep, then the contacts' answer from φ alone.
                 let (fq, fv, fa) = (&fq[..nb], &fv[..nb], &fa[..nb]);
                 for i in 0..nb {
-                    q_free[i] = fq[i] * q[i] + fv[i] * v[i] + fa[i] * acc[i];
+                    let qf = fq[i] * q[i] + fv[i] * v[i] + fa[i] * acc[i];
+                    q_free[i] = qf;
+                    v_free[i] = velocity(&a, qf, q[i], v[i], acc[i]);
                 }
+                diagonal_response(phi, nb, inv, q_free, v_free, zeros, a[1], out);
+                return Ok(());
             }
             Effective::Dense { inv, c } => {
                 let [xm, xc] = scratch;
@@ -368,9 +444,27 @@ impl ReducedRoad {
     fn commit_body(&mut self, forces: &[f64]) -> Result<()> {
         let a = self.consts;
         let nb = self.q.len();
-        for (kphi, &p) in self.kphi.chunks_exact(nb).zip(forces) {
-            if p != 0.0 {
-                axpy(-p, kphi, &mut self.q_free);
+        match &self.eff {
+            Some(Effective::Diagonal { inv, .. }) => {
+                // q₁ = q_free − K̂⁻¹·Σ_c P_c φ_c, four contacts a sweep. (Fusing Newmark's advance
+                // into this sweep was measured slower: 28 against 23 µs a step on the default mesh.)
+                let nc = forces.len();
+                for c0 in (0..nc).step_by(4) {
+                    let f: [f64; 4] =
+                        std::array::from_fn(|k| forces.get(c0 + k).copied().unwrap_or(0.0));
+                    if f.iter().all(|&p| p == 0.0) {
+                        continue;
+                    }
+                    let r = four_rows(&self.phi, nb, nc, c0, &self.zeros);
+                    sub_weighted4(r, f, inv, &mut self.q_free);
+                }
+            }
+            _ => {
+                for (kphi, &p) in self.kphi.chunks_exact(nb).zip(forces) {
+                    if p != 0.0 {
+                        axpy(-p, kphi, &mut self.q_free);
+                    }
+                }
             }
         }
         let (q1, q, v, acc) = (

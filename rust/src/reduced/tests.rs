@@ -306,6 +306,70 @@ fn dense_damping_and_off_path_contacts() {
     );
 }
 
+/// The diagonal step's fused sweeps (K̂⁻¹ applied inside them, four contacts a sweep, pairs across
+/// groups one by one) against the dense step on the same basis (the damping written as a dense
+/// matrix: K̂ factorised, K̂⁻¹φ formed per contact): five tyres (a group of four and one), with and
+/// without loss of contact, agree to round-off.
+#[test]
+fn diagonal_sweeps_equal_the_dense_step() {
+    let fe = model(false);
+    let b = basis(&fe, &[1.0, 2.0], 0.005);
+    let ReducedDamping::Diagonal(c) = &b.damping else {
+        panic!("a Rayleigh-damped road has a diagonal reduced damping")
+    };
+    let nb = b.n_basis();
+    let mut dense = vec![0.0; nb * nb];
+    for (k, ck) in c.iter().enumerate() {
+        dense[k * nb + k] = *ck;
+    }
+    let b_dense = ReducedBasis {
+        damping: ReducedDamping::Dense(dense),
+        ..b.clone()
+    };
+    let (b, b_dense) = (Arc::new(b), Arc::new(b_dense));
+    let runs = [
+        quarter_car(1.0, -1.0, 20.0),
+        quarter_car(2.0, -2.5, 20.0),
+        quarter_car(1.0, -4.0, 20.0),
+        quarter_car(2.0, -5.5, 20.0),
+        quarter_car(1.0, -7.0, 20.0),
+    ];
+    for (amp, loss) in [(1.0, false), (15.0, true)] {
+        let prof = profile_scaled(amp);
+        let diag = run_on(
+            &mut ReducedRoad::new(Arc::clone(&b), vec![3, 40]).unwrap(),
+            &runs,
+            Coupling::Monolithic,
+            loss,
+            900,
+            &prof,
+        );
+        let full = run_on(
+            &mut ReducedRoad::new(Arc::clone(&b_dense), vec![3, 40]).unwrap(),
+            &runs,
+            Coupling::Monolithic,
+            loss,
+            900,
+            &prof,
+        );
+        let mut lifted = 0;
+        for (d, f) in diag.vehicles.iter().zip(&full.vehicles) {
+            let ed = rel_rms(d.road_deflection(), f.road_deflection());
+            let ef = rel_rms(d.contact_force(), f.contact_force());
+            assert!(
+                ed < 1e-10 && ef < 1e-12,
+                "loss {loss}: deflection {ed}, force {ef}"
+            );
+            lifted += d.contact_force().iter().filter(|&&p| p == 0.0).count();
+        }
+        assert_eq!(
+            loss,
+            lifted > 0,
+            "loss {loss}: {lifted} steps without contact"
+        );
+    }
+}
+
 /// The build refuses bad settings and a memory budget it cannot meet, before allocating.
 #[test]
 fn build_refuses_bad_input() {
