@@ -50,15 +50,28 @@ def machine_info() -> dict[str, object]:
     except Exception as exc:  # the runner still reports the machine
         hbr_version = f"unavailable: {exc}"
     cpu = platform.processor() or platform.machine()
+    # A virtual machine's model name ("AMD EPYC") hides the generation; family and model tell it
+    # (AMD: family 23 is Zen 1/2, family 25 Zen 3/4), and hosts of one name differ ~2x in speed.
+    ident: dict[str, str] = {}
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+            key, _, value = line.partition(":")
+            key = key.strip()
+            if key in ("model name", "cpu family", "model") and key not in ident:
+                ident[key] = value.strip()
+            if not line.strip():
+                break  # the first processor's block is enough
     except OSError:
         pass
+    cpu = ident.get("model name", cpu)
+    family = (
+        f"family {ident['cpu family']} model {ident['model']}"
+        if "cpu family" in ident and "model" in ident
+        else ""
+    )
     return {
         "cpu": cpu,
+        "cpu_family_model": family,
         "cores": os.cpu_count(),
         "read_bandwidth_GBps": round(read_bandwidth_gbps(), 2),
         # Other jobs on the machine at the start (1, 5, 15 min averages): timings under load are noisy.

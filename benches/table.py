@@ -69,7 +69,8 @@ def _value(res: dict) -> str:
 
 def _machine(m: dict) -> str:
     bw = m.get("read_bandwidth_GBps", "?")
-    text = f"{m.get('cpu', '?')}, {m.get('cores', '?')} cores, read bandwidth {bw} GB/s"
+    cpu = m.get("cpu", "?") + (f" ({m['cpu_family_model']})" if m.get("cpu_family_model") else "")
+    text = f"{cpu}, {m.get('cores', '?')} cores, read bandwidth {bw} GB/s"
     if "load_average" in m:
         text += f", load average {m['load_average'][0]} at the start"
     return text
