@@ -178,3 +178,24 @@ def test_the_core_reuses_a_converted_basis_only_for_the_same_read_only_arrays():
     softer["omega2"].flags.writeable = False
     assert np.array_equal(deflection(softer), soft)
     assert np.array_equal(deflection(data), first)
+
+
+def test_a_basis_with_a_non_finite_value_is_refused_before_the_pass():
+    """The core checks a basis when it converts it (the road then trusts the conversion and does not scan
+    the basis again for every pass): a NaN in Ψ is refused, a read-only copy of it too."""
+    from hbr import _core
+    from hbr.road_models import reduced_road
+
+    sc = Scenario(road_model="reduced", mesh="coarse", speed_kmh=36.0)
+    red = reduced_road(sc, sc.bus().system())
+    vehicle = sc.bus().system().core_dict(x0=20.0, speed=sc.speed, y0=red.y_centre)
+    args = ([vehicle], -1.0, 0.05, np.zeros((2, 4000)), 1e-3, 0.25, 0.5, 10)
+    data = red.core_data()
+    psi = data["psi"].copy()
+    psi.flat[psi.size // 2] = np.nan
+    for frozen in (False, True):
+        psi.flags.writeable = not frozen
+        with pytest.raises(ValueError, match="NaN or inf"):
+            _core.simulate_pass(*args, road="reduced", road_data=dict(data, psi=psi))
+    out, _ = _core.simulate_pass(*args, road="reduced", road_data=data)
+    assert np.isfinite(out[0]["road_deflection"]).all()

@@ -305,7 +305,8 @@ pub(crate) fn reduced_road(d: &Bound<'_, PyDict>) -> PyResult<ReducedRoad> {
         Some(r) => r.extract()?,
         None => Vec::new(),
     };
-    let mut road = ReducedRoad::new(basis, record).map_err(super::to_py)?;
+    // `basis_of` validated the basis when it converted it (a memoised one cannot have changed since).
+    let mut road = ReducedRoad::of_validated(basis, record).map_err(super::to_py)?;
     if let Some(q0) = d.get_item("q0")? {
         let q0 = q0.extract::<PyReadonlyArray1<f64>>()?.as_array().to_vec();
         road.set_initial_coordinates(q0).map_err(super::to_py)?;

@@ -22,7 +22,9 @@ use crate::dynamics::road::{check_initial_state, ContactPlace, Road, RoadRespons
 use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
-use crate::reduced::kernels::{axpy, dot, dot2, dots2x4, sub_weighted4, wdot, weighted_gram4};
+use crate::reduced::kernels::{
+    axpy, dot, dot2, dots2x4, dots4, sub_weighted4, wdot, weighted_gram4,
+};
 use crate::reduced::track::Track;
 
 enum Effective {
@@ -128,7 +130,7 @@ pub struct ReducedRoad {
     scratch: [Vec<f64>; 2],
     /// Per contact: its footprint's φ along x (interpolated between break points).
     tracks: Vec<Track>,
-    /// Per contact (row-major n_c × n_b): φ_c = Ψᵀw_c and K̂⁻¹φ_c.
+    /// Per contact (row-major n_c × n_b): φ_c = Ψᵀw_c and, when K̂⁻¹ is dense, K̂⁻¹φ_c.
     phi: Vec<f64>,
     kphi: Vec<f64>,
     /// n_b zeros: the row that pads a group of fewer than four contacts in the diagonal sweeps.
@@ -144,6 +146,13 @@ impl ReducedRoad {
     /// at every step.
     pub fn new(basis: Arc<ReducedBasis>, record: Vec<usize>) -> Result<Self> {
         basis.validate()?;
+        Self::of_validated(basis, record)
+    }
+
+    /// [`ReducedRoad::new`] for a basis the caller has validated ([`ReducedBasis::validate`]) since it
+    /// last changed: a basis shared by many passes is not scanned again for each (its finiteness
+    /// check reads every value, ~70 MB on the default mesh, ~5 % of a 5 000-step pass).
+    pub fn of_validated(basis: Arc<ReducedBasis>, record: Vec<usize>) -> Result<Self> {
         let ns = basis.surface_dofs.len();
         if let Some(&r) = record.iter().find(|&&r| r >= ns) {
             return Err(HbrError::invalid(
@@ -190,11 +199,16 @@ impl ReducedRoad {
         &self.history
     }
 
+    /// The recorded rows' displacements now, four rows a sweep over q.
     fn record_now(&mut self) {
         let nb = self.q.len();
-        for &r in &self.record {
-            let row = &self.basis.psi[r * nb..(r + 1) * nb];
-            self.history.push(dot(row, &self.q));
+        for rows in self.record.chunks(4) {
+            let r: [&[f64]; 4] = std::array::from_fn(|k| match rows.get(k) {
+                Some(&r) => &self.basis.psi[r * nb..(r + 1) * nb],
+                None => &self.zeros[..],
+            });
+            let d = dots4(r, &self.q);
+            self.history.extend_from_slice(&d[..rows.len()]);
         }
     }
 
