@@ -17,7 +17,7 @@ use super::{BatchOutput, Record};
 use crate::buffer::Buffer;
 use crate::dynamics::newmark::{advance_lanes, Newmark};
 use crate::dynamics::output::VehicleOutput;
-use crate::dynamics::pass::{diverged, in_bounds, new_lives, start_at_rest, Live, PassOptions};
+use crate::dynamics::pass::{diverged, new_lives, start_at_rest, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::rigid::{first_off_profile, road_input, ContactPath, CHUNK};
 use crate::dynamics::road::RigidRoad;
@@ -359,9 +359,13 @@ fn step_lanes(
 
 /// Newmark's update of every DOF of every lane of the block's state (q and q̇ in x's first rows, q̈ in
 /// `acc`) from the step's q₁ ([`advance`](crate::dynamics::newmark::advance), lane by lane the single
-/// run's arithmetic), and which lanes left the bounds (|q₁| ≤ limit, q₁ and q̇₁ finite). Written on
-/// fixed-size rows with the checks as non-short-circuit masks, so that it compiles to SIMD across the
-/// lanes.
+/// run's arithmetic), and which lanes left the bounds (|q₁| ≤ limit, q₁ and q̇₁ finite: the single
+/// run's [`in_bounds`](crate::dynamics::pass::in_bounds) over its DOFs). The check is carried in two f64 rows, not a mask per DOF: the
+/// largest |q₁| of each lane (a comparison that maps to one SIMD max) and Σ q₁·0 + q̇₁·0, 0 while
+/// every value is finite and NaN from the first that is not (∞·0 and NaN·0 are NaN); a lane left
+/// the bounds when its largest |q₁| exceeds the limit or its sum is not 0. Written on fixed-size rows
+/// so that it compiles to SIMD across the lanes (a bool per DOF and lane did not: ~18 % of a block's
+/// step, measured with `perf`).
 #[inline(always)]
 fn update_lanes(
     n: usize,
@@ -372,7 +376,7 @@ fn update_lanes(
     q1: &[f64],
 ) -> [bool; LANES] {
     const L: usize = LANES;
-    let mut bad = [false; L];
+    let (mut largest, mut finite) = ([0.0f64; L], [0.0f64; L]);
     let (qs, rest) = x.split_at_mut(n * L);
     let vs = &mut rest[..n * L];
     let dofs = qs
@@ -387,10 +391,13 @@ fn update_lanes(
         let q1: &[f64; L] = q1.try_into().expect("rows of LANES values");
         advance_lanes(a, q1, q, v, acc);
         for w in 0..L {
-            bad[w] |= !in_bounds(q[w], v[w], limit);
+            let m = q[w].abs();
+            largest[w] = if m > largest[w] { m } else { largest[w] };
+            finite[w] += q[w] * 0.0 + v[w] * 0.0;
         }
     }
-    bad
+    // Not `largest <= limit` alone: a NaN q₁ is not larger than anything (the finite sum has it).
+    std::array::from_fn(|w| !(largest[w] <= limit && finite[w] == 0.0))
 }
 
 /// The earliest last step of the active lanes (usize::MAX when none is active).
@@ -526,6 +533,59 @@ fn product_rows<const R: usize>(ld: usize, i0: usize, ps: &[[f64; 4]], x: &[f64]
     for r in 0..R {
         for w in 0..L {
             out[r * L + w] = 0.0 + acc[r][w];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::newmark::advance;
+    use crate::dynamics::pass::in_bounds;
+
+    /// The lanes' bound check against the single run's `in_bounds` over every DOF, with a lane beyond
+    /// the limit, lanes whose q₁ or q̇₁ is ±∞ or NaN, and a limit of +∞ (only non-finite values fail).
+    #[test]
+    fn lanes_leave_the_bounds_exactly_when_the_single_run_check_says_so() {
+        const L: usize = LANES;
+        let n = 3;
+        let a = Newmark::average_acceleration(1e-3).unwrap().constants();
+        for limit in [1.0, f64::INFINITY] {
+            let mut q1 = vec![0.0; n * L];
+            let mut x = vec![0.0; 2 * n * L];
+            let mut acc = vec![0.0; n * L];
+            for i in 0..n {
+                for w in 0..L {
+                    q1[i * L + w] = 1e-3 * (i as f64 + 1.0) * (w as f64 - 3.0);
+                    x[i * L + w] = 0.5e-3 * (w as f64);
+                    x[(n + i) * L + w] = 1e-2 * (i as f64);
+                    acc[i * L + w] = 0.1 * (w as f64 - i as f64);
+                }
+            }
+            q1[L + 1] = 2.5; // lane 1: beyond the limit of 1
+            q1[2 * L + 2] = f64::INFINITY; // lane 2
+            q1[3] = f64::NAN; // lane 3
+            acc[L + 4] = f64::NEG_INFINITY; // lane 4: q̇₁ is not finite, q₁ is
+            q1[2 * L + 5] = -1e300; // lane 5: beyond 1, finite
+            let expected: Vec<bool> = (0..L)
+                .map(|w| {
+                    (0..n).any(|i| {
+                        let k = i * L + w;
+                        let (v1, _) = advance(&a, q1[k], x[k], x[n * L + k], acc[k]);
+                        !in_bounds(q1[k], v1, limit)
+                    })
+                })
+                .collect();
+            let bad = update_lanes(n, &a, limit, &mut x, &mut acc, &q1);
+            assert_eq!(bad.to_vec(), expected, "limit {limit}");
+            let want: &[usize] = if limit.is_finite() {
+                &[1, 2, 3, 4, 5]
+            } else {
+                &[2, 3, 4]
+            };
+            for w in 0..L {
+                assert_eq!(bad[w], want.contains(&w), "lane {w}, limit {limit}");
+            }
         }
     }
 }
