@@ -2,32 +2,117 @@
 //! together — exactly (the monolithic step, with an active set for loss of contact) or by the paper's
 //! stepwise iteration.
 
-use nalgebra::{DMatrix, DVector};
-
 use crate::dynamics::road::RoadResponse;
 use crate::dynamics::vehicle::VehicleStepper;
 
-/// The contact problem of one step (see road.rs for d = d0 + G·P, ḋ = v0 + H·P).
+/// y = A·x for a row-major n × n matrix A.
+fn mat_vec(n: usize, a: &[f64], x: &[f64], y: &mut [f64]) {
+    for (i, yi) in y[..n].iter_mut().enumerate() {
+        *yi = a[i * n..(i + 1) * n]
+            .iter()
+            .zip(x)
+            .map(|(aij, xj)| aij * xj)
+            .sum();
+    }
+}
+
+/// Solve A·x = b in place (A row-major n × n, overwritten by its LU factors; b becomes x) by Gaussian
+/// elimination with partial pivoting; Err when a pivot is exactly zero (A singular; a NaN propagates to
+/// x, which the caller's finiteness check reports).
+fn lu_solve(n: usize, a: &mut [f64], b: &mut [f64]) -> std::result::Result<(), String> {
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
+            .unwrap_or(k);
+        if a[p * n + k] == 0.0 {
+            return Err("the contact system is singular".into());
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+            b.swap(k, p);
+        }
+        let pivot = a[k * n + k];
+        for i in k + 1..n {
+            let m = a[i * n + k] / pivot;
+            if m != 0.0 {
+                for j in k + 1..n {
+                    a[i * n + j] -= m * a[k * n + j];
+                }
+                b[i] -= m * b[k];
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        let s: f64 = (k + 1..n).map(|j| a[k * n + j] * b[j]).sum();
+        b[k] = (b[k] - s) / a[k * n + k];
+    }
+    Ok(())
+}
+
+/// Euclidean norm.
+fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// The contact problem of one step (see road.rs for d = d0 + G·P, ḋ = v0 + H·P), in buffers sized
+/// once per pass and refilled every step ([`ContactSystem::set`]): a step allocates nothing.
 ///
 /// Per vehicle the compressive tyre forces are P = P0 + B·f, with B = I − diag(k + a1·c)·A_q and
 /// P0 = P_s − k∘z_free − c∘ż_free, where f is the road input k∘u_g + c∘u̇_g on the wheel DOFs. On the road
 /// f = f_known − (K·G + C·H)·P with f_known = k∘(r − d0) + c∘(ṙ − v0). A lifted tyre (loss of contact)
-/// carries P = 0 instead, its f being whatever makes its force vanish.
+/// carries P = 0 instead, its f being whatever makes its force vanish. Matrices are row-major nt × nt.
 pub(super) struct ContactSystem {
     nt: usize,
-    p0: DVector<f64>,
-    b: DMatrix<f64>,
-    kg_ch: DMatrix<f64>,
-    f_known: DVector<f64>,
-    g: DMatrix<f64>,
-    d0: DVector<f64>,
+    p0: Vec<f64>,
+    b: Vec<f64>,
+    kg_ch: Vec<f64>,
+    f_known: Vec<f64>,
+    g: Vec<f64>,
+    d0: Vec<f64>,
+    // Work of the solves.
+    kb: Vec<f64>,
+    kp0: Vec<f64>,
+    lhs: Vec<f64>,
+    fv: Vec<f64>,
+    pv: Vec<f64>,
+    tmp: Vec<f64>,
+    d: Vec<f64>,
+    d_prev: Vec<f64>,
+    lifted: Vec<bool>,
 }
 
 impl ContactSystem {
-    /// The step's contact problem; `vehicles` gives each vehicle's stepper and the index of its first
+    /// Buffers for `nt` contacts.
+    pub(super) fn new(nt: usize) -> Self {
+        let v = || vec![0.0; nt];
+        let m = || vec![0.0; nt * nt];
+        ContactSystem {
+            nt,
+            p0: v(),
+            b: m(),
+            kg_ch: m(),
+            f_known: v(),
+            g: m(),
+            d0: v(),
+            kb: m(),
+            kp0: v(),
+            lhs: m(),
+            fv: v(),
+            pv: v(),
+            tmp: v(),
+            d: v(),
+            d_prev: v(),
+            lifted: vec![false; nt],
+        }
+    }
+
+    /// This step's contact problem; `vehicles` gives each vehicle's stepper and the index of its first
     /// contact among all the pass's contacts.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn new<'a>(
+    pub(super) fn set<'a>(
+        &mut self,
         vehicles: impl Iterator<Item = (&'a VehicleStepper, usize)>,
         resp: &RoadResponse,
         r: &[f64],
@@ -35,105 +120,104 @@ impl ContactSystem {
         z_free: &[f64],
         zd_free: &[f64],
         a1: f64,
-    ) -> Self {
-        let nt = r.len();
-        let mut kd = vec![0.0; nt];
-        let mut cd = vec![0.0; nt];
-        let mut p0 = DVector::<f64>::zeros(nt);
-        let mut b = DMatrix::<f64>::zeros(nt, nt);
+    ) {
+        let nt = self.nt;
+        self.b.fill(0.0);
+        // The tyres' stiffness and damping, per contact (kept in kp0 and tmp until the solve needs them).
+        let (kd, cd) = (&mut self.kp0, &mut self.tmp);
         for (st, o) in vehicles {
             for i in 0..st.nc {
                 kd[o + i] = st.k[i];
                 cd[o + i] = st.c[i];
-                p0[o + i] = st.p_static[i] - st.k[i] * z_free[o + i] - st.c[i] * zd_free[o + i];
+                self.p0[o + i] =
+                    st.p_static[i] - st.k[i] * z_free[o + i] - st.c[i] * zd_free[o + i];
                 for j in 0..st.nc {
-                    b[(o + i, o + j)] = f64::from(u8::from(i == j))
+                    self.b[(o + i) * nt + o + j] = f64::from(u8::from(i == j))
                         - (st.k[i] + a1 * st.c[i]) * st.a_q[i * st.nc + j];
                 }
             }
         }
-        let g = DMatrix::from_row_slice(nt, nt, &resp.g);
-        let h = DMatrix::from_row_slice(nt, nt, &resp.h);
-        let kg_ch = DMatrix::from_fn(nt, nt, |i, j| kd[i] * g[(i, j)] + cd[i] * h[(i, j)]);
-        let f_known = DVector::from_fn(nt, |i, _| {
-            kd[i] * (r[i] - resp.d0[i]) + cd[i] * (rdot[i] - resp.v0[i])
-        });
-        let d0 = DVector::from_column_slice(&resp.d0);
-        ContactSystem {
-            nt,
-            p0,
-            b,
-            kg_ch,
-            f_known,
-            g,
-            d0,
+        self.g.copy_from_slice(&resp.g[..nt * nt]);
+        for i in 0..nt {
+            for j in 0..nt {
+                self.kg_ch[i * nt + j] = kd[i] * resp.g[i * nt + j] + cd[i] * resp.h[i * nt + j];
+            }
+            self.f_known[i] = kd[i] * (r[i] - resp.d0[i]) + cd[i] * (rdot[i] - resp.v0[i]);
         }
+        self.d0.copy_from_slice(&resp.d0[..nt]);
     }
 
-    /// Exact solve with the given tyres lifted; returns (f, P).
-    fn solve_active(
-        &self,
-        lifted: &[bool],
-    ) -> std::result::Result<(DVector<f64>, DVector<f64>), String> {
+    /// Exact solve with the tyres of `self.lifted` lifted: f into `self.fv`, P into `self.pv`.
+    fn solve_active(&mut self) -> std::result::Result<(), String> {
         let nt = self.nt;
         // Unknown f. Attached rows: f + (KG + CH)(P0 + B f) = f_known. Lifted rows: (P0 + B f)_i = 0.
-        let kb = &self.kg_ch * &self.b;
-        let kp0 = &self.kg_ch * &self.p0;
-        let mut lhs = DMatrix::<f64>::zeros(nt, nt);
-        let mut rhs = DVector::<f64>::zeros(nt);
         for i in 0..nt {
-            if lifted[i] {
-                lhs.set_row(i, &self.b.row(i));
-                rhs[i] = -self.p0[i];
-            } else {
-                for j in 0..nt {
-                    lhs[(i, j)] = kb[(i, j)] + f64::from(u8::from(i == j));
-                }
-                rhs[i] = self.f_known[i] - kp0[i];
+            for j in 0..nt {
+                self.kb[i * nt + j] = (0..nt)
+                    .map(|k| self.kg_ch[i * nt + k] * self.b[k * nt + j])
+                    .sum();
             }
         }
-        let f = lhs
-            .lu()
-            .solve(&rhs)
-            .ok_or("the contact system is singular")?;
-        let p = &self.p0 + &self.b * &f;
-        if f.iter().chain(p.iter()).any(|v| !v.is_finite()) {
+        mat_vec(nt, &self.kg_ch, &self.p0, &mut self.kp0);
+        for i in 0..nt {
+            let row = i * nt..(i + 1) * nt;
+            if self.lifted[i] {
+                self.lhs[row.clone()].copy_from_slice(&self.b[row]);
+                self.fv[i] = -self.p0[i];
+            } else {
+                for j in 0..nt {
+                    self.lhs[i * nt + j] = self.kb[i * nt + j] + f64::from(u8::from(i == j));
+                }
+                self.fv[i] = self.f_known[i] - self.kp0[i];
+            }
+        }
+        lu_solve(nt, &mut self.lhs, &mut self.fv)?;
+        mat_vec(nt, &self.b, &self.fv, &mut self.pv);
+        for (p, p0) in self.pv.iter_mut().zip(&self.p0) {
+            *p += p0;
+        }
+        if self.fv.iter().chain(self.pv.iter()).any(|v| !v.is_finite()) {
             return Err("contact forces are not finite".into());
         }
-        Ok((f, p))
+        Ok(())
     }
 
     /// The monolithic step; with `contact_loss`, an active-set loop over lifted tyres. Returns 1.
     pub(super) fn solve(
-        &self,
+        &mut self,
         contact_loss: bool,
         f: &mut [f64],
         p: &mut [f64],
     ) -> std::result::Result<usize, String> {
-        let mut lifted = vec![false; self.nt];
+        self.lifted.fill(false);
         for _ in 0..=2 * self.nt + 1 {
-            let (fv, pv) = self.solve_active(&lifted)?;
+            self.solve_active()?;
             if !contact_loss {
-                f.copy_from_slice(fv.as_slice());
-                p.copy_from_slice(pv.as_slice());
+                f.copy_from_slice(&self.fv);
+                p.copy_from_slice(&self.pv);
                 return Ok(1);
             }
             // Force the tyre law would give on the road's input: attach where it compresses.
-            let road_f = &self.f_known - &self.kg_ch * pv.map(|v| v.max(0.0));
+            let nt = self.nt;
+            for (t, pv) in self.tmp.iter_mut().zip(&self.pv) {
+                *t = pv.max(0.0);
+            }
+            mat_vec(nt, &self.kg_ch, &self.tmp, &mut self.d);
             let mut changed = false;
-            for i in 0..self.nt {
-                let would = if lifted[i] {
-                    pv[i] + (road_f[i] - fv[i])
+            for i in 0..nt {
+                let road_f = self.f_known[i] - self.d[i];
+                let would = if self.lifted[i] {
+                    self.pv[i] + (road_f - self.fv[i])
                 } else {
-                    pv[i]
+                    self.pv[i]
                 };
                 let lift = would < 0.0;
-                changed |= lift != lifted[i];
-                lifted[i] = lift;
+                changed |= lift != self.lifted[i];
+                self.lifted[i] = lift;
             }
             if !changed {
-                f.copy_from_slice(fv.as_slice());
-                p.copy_from_slice(pv.as_slice());
+                f.copy_from_slice(&self.fv);
+                p.copy_from_slice(&self.pv);
                 return Ok(1);
             }
         }
@@ -143,36 +227,67 @@ impl ContactSystem {
     /// The paper's stepwise iteration: road displacement from the current forces, vehicle response to
     /// that displacement, new forces; until both relative changes are <= eps. Returns the iteration count.
     pub(super) fn iterate(
-        &self,
+        &mut self,
         eps: f64,
         max_iter: usize,
         contact_loss: bool,
         f: &mut [f64],
         p: &mut [f64],
     ) -> std::result::Result<usize, String> {
-        // Start from the forces of the previous step.
-        let mut pv = DVector::from_column_slice(p);
-        let mut d_prev = &self.d0 + &self.g * &pv;
+        let nt = self.nt;
+        // Start from the forces of the previous step: d_prev = d0 + G·P.
+        self.pv.copy_from_slice(p);
+        mat_vec(nt, &self.g, &self.pv, &mut self.d_prev);
+        for (d, d0) in self.d_prev.iter_mut().zip(&self.d0) {
+            *d += d0;
+        }
         for it in 1..=max_iter {
-            let fv = &self.f_known - &self.kg_ch * &pv;
-            let mut p_new = &self.p0 + &self.b * &fv;
-            if contact_loss {
-                p_new.apply(|v| *v = v.max(0.0));
+            // f = f_known − (KG + CH)·P, P_new = P0 + B·f (into tmp), d = d0 + G·P_new.
+            mat_vec(nt, &self.kg_ch, &self.pv, &mut self.fv);
+            for (fv, fk) in self.fv.iter_mut().zip(&self.f_known) {
+                *fv = fk - *fv;
             }
-            let d = &self.d0 + &self.g * &p_new;
-            let dp = (&p_new - &pv).norm() / p_new.norm().max(f64::MIN_POSITIVE);
-            let dd = (&d - &d_prev).norm() / d.norm().max(f64::MIN_POSITIVE);
+            mat_vec(nt, &self.b, &self.fv, &mut self.tmp);
+            for (pn, p0) in self.tmp.iter_mut().zip(&self.p0) {
+                *pn += p0;
+                if contact_loss {
+                    *pn = pn.max(0.0);
+                }
+            }
+            mat_vec(nt, &self.g, &self.tmp, &mut self.d);
+            for (d, d0) in self.d.iter_mut().zip(&self.d0) {
+                *d += d0;
+            }
+            let dp = self
+                .tmp
+                .iter()
+                .zip(&self.pv)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+                / norm(&self.tmp).max(f64::MIN_POSITIVE);
+            let dd = self
+                .d
+                .iter()
+                .zip(&self.d_prev)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+                / norm(&self.d).max(f64::MIN_POSITIVE);
             if !(dp.is_finite() && dd.is_finite()) {
                 return Err(format!(
                     "the coupling iteration produced non-finite values at iteration {it}"
                 ));
             }
-            pv = p_new;
-            d_prev = d;
+            std::mem::swap(&mut self.pv, &mut self.tmp);
+            std::mem::swap(&mut self.d_prev, &mut self.d);
             if dp <= eps && dd <= eps {
-                let fv = &self.f_known - &self.kg_ch * &pv;
-                f.copy_from_slice(fv.as_slice());
-                p.copy_from_slice(pv.as_slice());
+                mat_vec(nt, &self.kg_ch, &self.pv, &mut self.fv);
+                for (fv, fk) in self.fv.iter_mut().zip(&self.f_known) {
+                    *fv = fk - *fv;
+                }
+                f.copy_from_slice(&self.fv);
+                p.copy_from_slice(&self.pv);
                 return Ok(it);
             }
         }

@@ -375,6 +375,7 @@ pub fn simulate_pass(
     let mut iterations = vec![0usize; ns];
     let mut z_free = vec![0.0; nc_total];
     let mut zd_free = vec![0.0; nc_total];
+    let mut sys = ContactSystem::new(nc_total);
     for step in 1..ns {
         let t = step as f64 * dt;
         if let Some(c) = &opts.cancel {
@@ -415,7 +416,7 @@ pub fn simulate_pass(
         }
         // (A rigid road without loss of contact never gets here: it has its own loop above.)
         road.predict(Step::new(step, t), &places, &mut resp)?;
-        let sys = ContactSystem::new(
+        sys.set(
             lives
                 .iter()
                 .map(|l| &l.stepper)
