@@ -309,6 +309,49 @@ mod tests {
         quarter_car, rigid_pass, run_from_rest, sine_profile, QuarterCar, LIGHT_CAR,
     };
 
+    /// The small LU against a product it must invert: x from A·x = b equals the x that made b, for
+    /// a matrix that needs pivoting (a zero leading entry) and an ill-scaled one; a singular matrix is
+    /// refused.
+    #[test]
+    fn lu_solve_inverts_and_refuses_a_singular_matrix() {
+        for (n, scale) in [(1, 1.0), (4, 1.0), (7, 1e-9)] {
+            let mut a: Vec<f64> = (0..n * n)
+                .map(|e| {
+                    let (i, j) = (e / n, e % n);
+                    let dominant = if i == j { 2.0 * n as f64 } else { 0.0 };
+                    scale * (((i * 7 + j * 3) as f64 * 0.37).sin() + dominant)
+                })
+                .collect();
+            if n > 1 {
+                a[0] = 0.0; // the first pivot must come from another row
+            }
+            let x: Vec<f64> = (0..n).map(|i| 1.0 - 0.3 * i as f64).collect();
+            let mut b = vec![0.0; n];
+            super::mat_vec(n, &a, &x, &mut b);
+            let a0 = a.clone();
+            super::lu_solve(n, &mut a, &mut b).unwrap();
+            let mut back = vec![0.0; n];
+            super::mat_vec(n, &a0, &b, &mut back);
+            let mut want = vec![0.0; n];
+            super::mat_vec(n, &a0, &x, &mut want);
+            for i in 0..n {
+                assert!(
+                    (b[i] - x[i]).abs() < 1e-9,
+                    "n = {n}: x[{i}] = {} not {}",
+                    b[i],
+                    x[i]
+                );
+                assert!((back[i] - want[i]).abs() <= 1e-13 * (1.0 + want[i].abs()));
+            }
+        }
+        // Two equal rows.
+        let mut a = vec![1.0, 2.0, 3.0, 1.0, 2.0, 3.0, 0.0, 1.0, 5.0];
+        let mut b = vec![1.0, 1.0, 1.0];
+        assert!(super::lu_solve(3, &mut a, &mut b)
+            .unwrap_err()
+            .contains("singular"));
+    }
+
     /// A massless spring road, preloaded by the static loads (it deflects by (P − P_s)/k), under an
     /// undamped tyre is a softer tyre in series on a rigid road.
     struct SpringRoad {
