@@ -123,8 +123,11 @@ impl ContactSystem {
     ) {
         let nt = self.nt;
         self.b.fill(0.0);
+        self.p0.fill(0.0);
         // The tyres' stiffness and damping, per contact (kept in kp0 and tmp until the solve needs them).
         let (kd, cd) = (&mut self.kp0, &mut self.tmp);
+        kd.fill(0.0);
+        cd.fill(0.0);
         for (st, o) in vehicles {
             for i in 0..st.nc {
                 kd[o + i] = st.k[i];
