@@ -51,9 +51,19 @@ fn lu_solve(n: usize, a: &mut [f64], b: &mut [f64]) -> std::result::Result<(), S
     Ok(())
 }
 
-/// Euclidean norm.
-fn norm(x: &[f64]) -> f64 {
-    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+/// y = c + A·x (`plus`) or y = c − A·x for a row-major n × n matrix A.
+fn affine(n: usize, c: &[f64], plus: bool, a: &[f64], x: &[f64], y: &mut [f64]) {
+    mat_vec(n, a, x, y);
+    for (yi, ci) in y[..n].iter_mut().zip(c) {
+        *yi = if plus { ci + *yi } else { ci - *yi };
+    }
+}
+
+/// ‖new − old‖ / ‖new‖ (Euclidean; the denominator at least the smallest normal f64).
+fn relative_change(new: &[f64], old: &[f64]) -> f64 {
+    let norm = |x: &mut dyn Iterator<Item = f64>| x.map(|v| v * v).sum::<f64>().sqrt();
+    norm(&mut new.iter().zip(old).map(|(a, b)| a - b))
+        / norm(&mut new.iter().copied()).max(f64::MIN_POSITIVE)
 }
 
 /// The contact problem of one step (see road.rs for d = d0 + G·P, ḋ = v0 + H·P), in buffers sized
@@ -71,6 +81,9 @@ pub(super) struct ContactSystem {
     f_known: Vec<f64>,
     g: Vec<f64>,
     d0: Vec<f64>,
+    /// The tyres' stiffness (N/m) and damping (N·s/m), per contact.
+    k_t: Vec<f64>,
+    c_t: Vec<f64>,
     // Work of the solves.
     kb: Vec<f64>,
     kp0: Vec<f64>,
@@ -96,6 +109,8 @@ impl ContactSystem {
             f_known: v(),
             g: m(),
             d0: v(),
+            k_t: v(),
+            c_t: v(),
             kb: m(),
             kp0: v(),
             lhs: m(),
@@ -124,8 +139,7 @@ impl ContactSystem {
         let nt = self.nt;
         self.b.fill(0.0);
         self.p0.fill(0.0);
-        // The tyres' stiffness and damping, per contact (kept in kp0 and tmp until the solve needs them).
-        let (kd, cd) = (&mut self.kp0, &mut self.tmp);
+        let (kd, cd) = (&mut self.k_t, &mut self.c_t);
         kd.fill(0.0);
         cd.fill(0.0);
         for (st, o) in vehicles {
@@ -150,18 +164,11 @@ impl ContactSystem {
         self.d0.copy_from_slice(&resp.d0[..nt]);
     }
 
-    /// Exact solve with the tyres of `self.lifted` lifted: f into `self.fv`, P into `self.pv`.
+    /// Exact solve with the tyres of `self.lifted` lifted: f into `self.fv`, P into `self.pv`
+    /// (`self.kb` = (KG + CH)·B and `self.kp0` = (KG + CH)·P0 formed by the caller, once a step).
     fn solve_active(&mut self) -> std::result::Result<(), String> {
         let nt = self.nt;
         // Unknown f. Attached rows: f + (KG + CH)(P0 + B f) = f_known. Lifted rows: (P0 + B f)_i = 0.
-        for i in 0..nt {
-            for j in 0..nt {
-                self.kb[i * nt + j] = (0..nt)
-                    .map(|k| self.kg_ch[i * nt + k] * self.b[k * nt + j])
-                    .sum();
-            }
-        }
-        mat_vec(nt, &self.kg_ch, &self.p0, &mut self.kp0);
         for i in 0..nt {
             let row = i * nt..(i + 1) * nt;
             if self.lifted[i] {
@@ -175,10 +182,7 @@ impl ContactSystem {
             }
         }
         lu_solve(nt, &mut self.lhs, &mut self.fv)?;
-        mat_vec(nt, &self.b, &self.fv, &mut self.pv);
-        for (p, p0) in self.pv.iter_mut().zip(&self.p0) {
-            *p += p0;
-        }
+        affine(nt, &self.p0, true, &self.b, &self.fv, &mut self.pv);
         if self.fv.iter().chain(self.pv.iter()).any(|v| !v.is_finite()) {
             return Err("contact forces are not finite".into());
         }
@@ -192,8 +196,18 @@ impl ContactSystem {
         f: &mut [f64],
         p: &mut [f64],
     ) -> std::result::Result<usize, String> {
+        let nt = self.nt;
+        // (KG + CH)·B and (KG + CH)·P0: the same for every active set of the step.
+        for i in 0..nt {
+            for j in 0..nt {
+                self.kb[i * nt + j] = (0..nt)
+                    .map(|k| self.kg_ch[i * nt + k] * self.b[k * nt + j])
+                    .sum();
+            }
+        }
+        mat_vec(nt, &self.kg_ch, &self.p0, &mut self.kp0);
         self.lifted.fill(false);
-        for _ in 0..=2 * self.nt + 1 {
+        for _ in 0..=2 * nt + 1 {
             self.solve_active()?;
             if !contact_loss {
                 f.copy_from_slice(&self.fv);
@@ -201,16 +215,22 @@ impl ContactSystem {
                 return Ok(1);
             }
             // Force the tyre law would give on the road's input: attach where it compresses.
-            let nt = self.nt;
             for (t, pv) in self.tmp.iter_mut().zip(&self.pv) {
                 *t = pv.max(0.0);
             }
-            mat_vec(nt, &self.kg_ch, &self.tmp, &mut self.d);
+            // The road's input under those forces (into d).
+            affine(
+                nt,
+                &self.f_known,
+                false,
+                &self.kg_ch,
+                &self.tmp,
+                &mut self.d,
+            );
             let mut changed = false;
             for i in 0..nt {
-                let road_f = self.f_known[i] - self.d[i];
                 let would = if self.lifted[i] {
-                    self.pv[i] + (road_f - self.fv[i])
+                    self.pv[i] + (self.d[i] - self.fv[i])
                 } else {
                     self.pv[i]
                 };
@@ -240,43 +260,26 @@ impl ContactSystem {
         let nt = self.nt;
         // Start from the forces of the previous step: d_prev = d0 + G·P.
         self.pv.copy_from_slice(p);
-        mat_vec(nt, &self.g, &self.pv, &mut self.d_prev);
-        for (d, d0) in self.d_prev.iter_mut().zip(&self.d0) {
-            *d += d0;
-        }
+        affine(nt, &self.d0, true, &self.g, &self.pv, &mut self.d_prev);
         for it in 1..=max_iter {
             // f = f_known − (KG + CH)·P, P_new = P0 + B·f (into tmp), d = d0 + G·P_new.
-            mat_vec(nt, &self.kg_ch, &self.pv, &mut self.fv);
-            for (fv, fk) in self.fv.iter_mut().zip(&self.f_known) {
-                *fv = fk - *fv;
-            }
-            mat_vec(nt, &self.b, &self.fv, &mut self.tmp);
-            for (pn, p0) in self.tmp.iter_mut().zip(&self.p0) {
-                *pn += p0;
-                if contact_loss {
+            affine(
+                nt,
+                &self.f_known,
+                false,
+                &self.kg_ch,
+                &self.pv,
+                &mut self.fv,
+            );
+            affine(nt, &self.p0, true, &self.b, &self.fv, &mut self.tmp);
+            if contact_loss {
+                for pn in self.tmp.iter_mut() {
                     *pn = pn.max(0.0);
                 }
             }
-            mat_vec(nt, &self.g, &self.tmp, &mut self.d);
-            for (d, d0) in self.d.iter_mut().zip(&self.d0) {
-                *d += d0;
-            }
-            let dp = self
-                .tmp
-                .iter()
-                .zip(&self.pv)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt()
-                / norm(&self.tmp).max(f64::MIN_POSITIVE);
-            let dd = self
-                .d
-                .iter()
-                .zip(&self.d_prev)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt()
-                / norm(&self.d).max(f64::MIN_POSITIVE);
+            affine(nt, &self.d0, true, &self.g, &self.tmp, &mut self.d);
+            let dp = relative_change(&self.tmp, &self.pv);
+            let dd = relative_change(&self.d, &self.d_prev);
             if !(dp.is_finite() && dd.is_finite()) {
                 return Err(format!(
                     "the coupling iteration produced non-finite values at iteration {it}"
@@ -285,10 +288,14 @@ impl ContactSystem {
             std::mem::swap(&mut self.pv, &mut self.tmp);
             std::mem::swap(&mut self.d_prev, &mut self.d);
             if dp <= eps && dd <= eps {
-                mat_vec(nt, &self.kg_ch, &self.pv, &mut self.fv);
-                for (fv, fk) in self.fv.iter_mut().zip(&self.f_known) {
-                    *fv = fk - *fv;
-                }
+                affine(
+                    nt,
+                    &self.f_known,
+                    false,
+                    &self.kg_ch,
+                    &self.pv,
+                    &mut self.fv,
+                );
                 f.copy_from_slice(&self.fv);
                 p.copy_from_slice(&self.pv);
                 return Ok(it);

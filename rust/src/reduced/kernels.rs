@@ -181,34 +181,6 @@ pub fn dots2x4(r: [&[f64]; 4], x: &[f64], y: &[f64]) -> [(f64, f64); 4] {
     })
 }
 
-/// r[c]·x for each of four rows, in one sweep over x.
-#[inline(always)]
-pub fn dots4(r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
-    let n = r.iter().fold(x.len(), |n, z| n.min(z.len()));
-    let (r0, r1, r2, r3, x) = (&r[0][..n], &r[1][..n], &r[2][..n], &r[3][..n], &x[..n]);
-    let z = [0.0; W];
-    let (mut s0, mut s1, mut s2, mut s3) = (z, z, z, z);
-    let m = n - n % W;
-    let mut i = 0;
-    while i < m {
-        let a: &[f64; W] = r0[i..i + W].try_into().expect("W values");
-        let b: &[f64; W] = r1[i..i + W].try_into().expect("W values");
-        let c: &[f64; W] = r2[i..i + W].try_into().expect("W values");
-        let d: &[f64; W] = r3[i..i + W].try_into().expect("W values");
-        let p: &[f64; W] = x[i..i + W].try_into().expect("W values");
-        for k in 0..W {
-            s0[k] += a[k] * p[k];
-            s1[k] += b[k] * p[k];
-            s2[k] += c[k] * p[k];
-            s3[k] += d[k] * p[k];
-        }
-        i += W;
-    }
-    let s = [s0, s1, s2, s3];
-    let rows = [r0, r1, r2, r3];
-    std::array::from_fn(|c| fold4(&s[c]) + (m..n).map(|i| rows[c][i] * x[i]).sum::<f64>())
-}
-
 /// x_i −= w_i·(f₀·r[0]_i + f₁·r[1]_i + f₂·r[2]_i + f₃·r[3]_i), in one sweep.
 #[inline(always)]
 pub fn sub_weighted4(r: [&[f64]; 4], f: [f64; 4], w: &[f64], x: &mut [f64]) {
@@ -247,7 +219,6 @@ mod tests {
             let rows = [&a[..], &b[..], &c[..], &w[..]];
             let g = weighted_gram4(rows, &w);
             let dd = dots2x4(rows, &b, &c);
-            let d4 = dots4(rows, &b);
             let mut x = a.clone();
             sub_weighted4(rows, [0.5, -1.5, 2.0, 0.25], &w, &mut x);
             let mut p = 0;
@@ -264,7 +235,6 @@ mod tests {
                 );
                 let sc = 1.0 + (0..n).map(|i| r[i].abs() * 2.0).sum::<f64>();
                 assert!((dd[ci].0 - eb).abs() <= 1e-14 * sc && (dd[ci].1 - ec).abs() <= 1e-14 * sc);
-                assert!((d4[ci] - eb).abs() <= 1e-14 * sc);
             }
             for i in 0..n {
                 let e = a[i] - w[i] * (0.5 * a[i] - 1.5 * b[i] + 2.0 * c[i] + 0.25 * w[i]);

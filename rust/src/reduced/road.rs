@@ -22,9 +22,7 @@ use crate::dynamics::road::{check_initial_state, ContactPlace, Road, RoadRespons
 use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
-use crate::reduced::kernels::{
-    axpy, dot, dot2, dots2x4, dots4, sub_weighted4, wdot, weighted_gram4,
-};
+use crate::reduced::kernels::{axpy, dot, dot2, dots2x4, sub_weighted4, wdot, weighted_gram4};
 use crate::reduced::track::Track;
 
 enum Effective {
@@ -199,16 +197,11 @@ impl ReducedRoad {
         &self.history
     }
 
-    /// The recorded rows' displacements now, four rows a sweep over q.
     fn record_now(&mut self) {
         let nb = self.q.len();
-        for rows in self.record.chunks(4) {
-            let r: [&[f64]; 4] = std::array::from_fn(|k| match rows.get(k) {
-                Some(&r) => &self.basis.psi[r * nb..(r + 1) * nb],
-                None => &self.zeros[..],
-            });
-            let d = dots4(r, &self.q);
-            self.history.extend_from_slice(&d[..rows.len()]);
+        for &r in &self.record {
+            let row = &self.basis.psi[r * nb..(r + 1) * nb];
+            self.history.push(dot(row, &self.q));
         }
     }
 
