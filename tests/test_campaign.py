@@ -474,7 +474,9 @@ def test_a_worker_reads_the_reduced_road_once_and_rows_equal_simulate(monkeypatc
     assert table.column("error").null_count == table.num_rows == 9 and len(built) == 1
     direct = hbr.simulate(camp.plan(2).scenario)  # builds its road itself (from the disk cache)
     assert direct.info["reduced_road"]["source"] == "cache"
-    assert table.column("a_w_paper_m_s2").to_pylist()[6] == direct.metrics()["front"]["a_w_paper_m_s2"]
+    # Reduced-road runs step in lockstep on copies of the road: simulate's values to round-off.
+    want = direct.metrics()["front"]["a_w_paper_m_s2"]
+    assert table.column("a_w_paper_m_s2").to_pylist()[6] == pytest.approx(want, rel=1e-9)
     # Another load is another footprint, hence another basis (another key).
     light = base.with_overrides(load="no-load")
     assert key(light, [light.bus().system()]) != key(base, [base.bus().system()])

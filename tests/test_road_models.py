@@ -199,3 +199,47 @@ def test_a_basis_with_a_non_finite_value_is_refused_before_the_pass():
             _core.simulate_pass(*args, road="reduced", road_data=dict(data, psi=psi))
     out, _ = _core.simulate_pass(*args, road="reduced", road_data=data)
     assert np.isfinite(out[0]["road_deflection"]).all()
+
+
+def test_batch_metrics_on_the_reduced_road_equal_simulate_to_round_off():
+    """Runs on one reduced road step in lockstep on copies of it (``_core.simulate_lockstep``, four runs a
+    block): every passenger metric equals ``simulate(...).metrics()`` to round-off (the road's dot
+    products summed in another order), alone or in company, with loss of contact and iterative; a run
+    that fails is the error ``simulate`` raises; runs that do not share their places are refused."""
+    from hbr import _core
+    from hbr.road_models import reduced_road
+    from hbr.simulation import batch_metrics
+
+    base = Scenario(road_model="reduced", mesh="coarse", distance=8.0, lead_in=1.0, speed_kmh=54.0)
+    system = base.bus().system()
+    road = reduced_road(base, system)
+    scenarios = [base.with_overrides(seed=s, road_class="BCD"[s % 3]) for s in range(6)]
+    scenarios += [
+        base.with_overrides(seed=7, road_class="D", load="no-load", contact_loss=True),
+        base.with_overrides(seed=8, coupling="iterative", eps=1e-8),
+        base.with_overrides(seed=9, dt=0.05),  # too coarse for the wheel hop: simulate refuses it
+    ]
+    systems = [s.bus().system() if s.load != base.load else system for s in scenarios]
+    roads = [reduced_road(s, sy) for s, sy in zip(scenarios, systems, strict=True)]
+    got = batch_metrics(scenarios, systems=systems, roads=roads)
+    alone = batch_metrics(scenarios[2:3], systems=systems[2:3], roads=roads[2:3])
+    for k, (sc, sy, rd, g) in enumerate(zip(scenarios, systems, roads, got, strict=True)):
+        try:
+            want = simulate(sc, system=sy, road=rd).metrics()
+        except ValueError as exc:
+            assert type(g) is type(exc) and str(g) == str(exc)
+            continue
+        if k == 2:
+            assert alone[0] == g  # company changes no bit
+        for who, row in want.items():
+            for key, value in row.items():
+                if isinstance(value, float):
+                    assert g[who][key] == pytest.approx(value, rel=1e-9, abs=1e-12), (k, who, key)
+                else:
+                    assert g[who][key] == value, (k, who, key)
+    with pytest.raises(ValueError, match=r"runs\[1\].*same start"):
+        vehicle = system.core_dict(x0=5.0, speed=base.speed, y0=road.y_centre)
+        run = {"y0": road.y_centre, "speed": base.speed, "q0": vehicle["q0"], "v0": vehicle["v0"]}
+        profile = (-1.0, 0.05, np.zeros((2, 4000)))
+        runs = [dict(run, x0=5.0, n_steps=10, profile=0), dict(run, x0=6.0, n_steps=10, profile=0)]
+        _core.simulate_lockstep(vehicle, [profile], runs, 1e-3, 0.25, 0.5, road.core_data())

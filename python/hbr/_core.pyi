@@ -149,6 +149,27 @@ def simulate_batch(
     its histories (as :func:`simulate_pass` gives a vehicle; record="accelerations": "a" only) or the
     exception its pass raised — each bit for bit its own ``simulate_pass``, whatever ``threads``."""
 
+def simulate_lockstep(
+    vehicle: VehicleData,
+    profiles: list[tuple[float, float, object]],
+    runs: list[BatchRunData],
+    dt: float,
+    beta: float,
+    gamma: float,
+    road_data: dict[str, object],
+    divergence_limit: float = 1.0e3,
+    coupling: Literal["monolithic", "iterative"] = "monolithic",
+    eps: float = 1e-6,
+    max_iter: int = 50,
+    contact_loss: bool = False,
+    threads: int = 1,
+) -> list[dict[str, object] | Exception]:
+    """Many passes of one vehicle, each on its own copy of the reduced road ``road_data`` (the dict of
+    :func:`simulate_pass` with road="reduced"; its "q0" every run's initial road state), in lockstep
+    blocks of 4 (GIL released; Ctrl-C cancels). Every run shares "x0", "y0", "speed" and "n_steps".
+    Per run its histories (as :func:`simulate_pass` gives a vehicle) or the exception its pass raised —
+    each its own ``simulate_pass`` on the reduced road to round-off, whatever its block or ``threads``."""
+
 class HistoryBuffer:
     """Owner of one vehicle's histories (the base object of its arrays)."""
 

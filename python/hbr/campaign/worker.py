@@ -4,9 +4,12 @@ and (:func:`write_chunk`) store them itself, so that the parent process only cou
 The bus's rigid-road runs of a chunk (no traffic stream, no loss of contact, no kept histories) go
 through :func:`hbr.simulation.batch_metrics`, :data:`BATCH` at a time: the core steps them in lockstep
 keeping only their accelerations, the passengers' signals are formed from them as ``simulate`` forms
-them, and each run's metrics are ``simulate(...).metrics()``'s bit for bit. The other runs, and a run
-the batch reports failed (so that its error row is the single run's), are simulated one by one
-(:func:`hbr.simulate`).
+them, and each run's metrics are ``simulate(...).metrics()``'s bit for bit. The bus's reduced-road runs
+(no traffic stream, no kept histories) go the same way on copies of the worker's reduced road, four
+runs a lockstep block of the core (``hbr._core.simulate_lockstep``); their metrics equal ``simulate``'s
+to round-off (~1e-11 relative), and every such run goes this way, so its rows never depend on which
+runs shared its chunk. The other runs, and a run the batch reports failed (so that its error row is
+the single run's), are simulated one by one (:func:`hbr.simulate`).
 
 Every engine (in-process, process pool, Dask) calls :func:`run_chunk`, so a run's rows depend on the
 run number and the spec only. A run that raises becomes one row with its ``error``; the chunk goes on.
@@ -31,8 +34,9 @@ from hbr.campaign.spec import Campaign
 
 __all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS", "BATCH"]
 
-#: Rigid-road runs stepped together: one lockstep block of the core (hbr._core.simulate_batch's 8
-#: lanes), keeping their accelerations (~1.2 MB a run of the paper's pass).
+#: Runs stepped together: one lockstep block of the core on the rigid road (hbr._core.simulate_batch's 8
+#: lanes, keeping their accelerations: ~1.2 MB a run of the paper's pass), two on the reduced road
+#: (hbr._core.simulate_lockstep's 4 lanes).
 BATCH = 8
 
 #: Scenario fields that define a built road (two runs with equal values share one).
@@ -188,20 +192,29 @@ def _batched_rows(campaign: Campaign, runs: list[int]) -> dict[int, list[dict[st
 
     if campaign.traffic is not None or campaign.keep_histories:
         return {}
-    plans = []
+    plans, roads = [], []
     for run in runs:
         try:
             plan = campaign.plan(run)
+            sc = plan.scenario
+            if not sc.passengers:
+                continue
+            if sc.road_model == "rigid" and not sc.contact_loss:
+                road = None
+            elif sc.road_model == "reduced":
+                road = worker_road(sc, [bus_system(sc)])
+            else:
+                continue
         except Exception:  # the single run reports it
             continue
-        sc = plan.scenario
-        if sc.road_model == "rigid" and not sc.contact_loss and sc.passengers:
-            plans.append(plan)
+        plans.append(plan)
+        roads.append(road)
     out: dict[int, list[dict[str, object]]] = {}
     for b in range(0, len(plans), BATCH):
         part = plans[b : b + BATCH]
         systems = [bus_system(p.scenario) for p in part]
-        got = batch_metrics([p.scenario for p in part], systems=systems, exact=campaign.exact)
+        scenarios = [p.scenario for p in part]
+        got = batch_metrics(scenarios, systems=systems, exact=campaign.exact, roads=roads[b : b + BATCH])
         for plan, metrics in zip(part, got, strict=True):
             if not isinstance(metrics, Exception):
                 out[plan.run] = _metric_rows(plan.run, 0, 0, "bus", {}, dict(plan.params), metrics)

@@ -1,6 +1,7 @@
 """Many passes at once: rigid-road runs of one vehicle system through the core's lockstep batch, the
 others one by one (:func:`simulate_batch`: whole Results; :func:`batch_metrics`: only their comfort
-metrics, from the accelerations alone)."""
+metrics, from the accelerations alone, and there also reduced-road runs in lockstep on copies of one
+reduced road)."""
 
 from __future__ import annotations
 
@@ -56,6 +57,7 @@ def batch_metrics(
     exact: bool = False,
     motion_sickness: bool | None = None,
     threads: int = 1,
+    roads: list | None = None,
 ) -> list[dict[str, dict[str, object]] | Exception]:
     """Entry i what ``simulate(scenarios[i], system=systems[i]).metrics(exact=exact,
     motion_sickness=motion_sickness)`` returns — bit for bit — or the exception it raises (returned).
@@ -65,6 +67,15 @@ def batch_metrics(
     ``simulate`` one by one, and so does a lockstep run whose accelerations are not all finite (so that
     its error is ``simulate``'s). ``systems`` as in :func:`simulate_batch` (runs step together only when
     they share one system object); ``threads``: the core's threads (the metrics use one).
+
+    ``roads``: per scenario the road :func:`hbr.simulate` would be given (``road=``), or None. Runs on a
+    given reduced road (:func:`hbr.road_models.reduced_road`, Rayleigh damping) that share their system,
+    road, dt, beta, gamma, coupling, start, speed and number of steps step in lockstep on copies of it
+    (``hbr._core.simulate_lockstep``: the tyres' footprint loads and the road's flexibility formed once a
+    step for four runs, the road's sweeps with the runs along the SIMD lanes); their metrics equal
+    ``simulate``'s to round-off (the road's dot products are summed in another order: ~1e-13 relative
+    in the contact forces), whatever the other runs of the call, and always go this way, alone or not,
+    so a run's values do not depend on its company.
     """
 
     def alone(sc: Scenario, system: VehicleSystem) -> dict[str, dict[str, object]]:
@@ -99,7 +110,10 @@ def batch_metrics(
             out[k] = value
         return out
 
-    return _lockstep(scenarios, systems, threads, "accelerations", alone, metrics)
+    def alone_on(sc: Scenario, system: VehicleSystem, road) -> dict[str, dict[str, object]]:
+        return simulate(sc, system=system, road=road).metrics(exact=exact, motion_sickness=motion_sickness)
+
+    return _lockstep(scenarios, systems, threads, "accelerations", alone, metrics, roads, alone_on)
 
 
 def _lockstep(
@@ -109,11 +123,16 @@ def _lockstep(
     record: str,
     alone: Callable[[Scenario, VehicleSystem], object],
     finish: Callable[[list[tuple[_Member, dict]]], list],
+    roads: list | None = None,
+    alone_on: Callable[[Scenario, VehicleSystem, object], object] | None = None,
 ) -> list:
     """Entry i: for the rigid-road runs without loss of contact, stepped together per (system, dt, beta,
     gamma) by the core keeping ``record``, its value of ``finish([(member, core output), ...])`` (one
     value or exception per member of a group, in order); ``alone(sc, system)`` of the others; any
-    exception either raises, returned in its place."""
+    exception either raises, returned in its place. With ``roads`` and ``alone_on``, the runs on a given
+    reduced road that :func:`_reduced_lockstep_ok` admits step together per system, road, Newmark
+    constants, coupling and placement (``_core.simulate_lockstep``), the other runs on a given road go
+    through ``alone_on(sc, system, road)``."""
     scenarios = list(scenarios)
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
@@ -121,13 +140,30 @@ def _lockstep(
         systems = [systems] * len(scenarios)
     if len(systems) != len(scenarios):
         raise ValueError(f"systems has {len(systems)} entries for {len(scenarios)} scenarios")
+    roads = list(roads) if roads is not None else [None] * len(scenarios)
+    if len(roads) != len(scenarios):
+        raise ValueError(f"roads has {len(roads)} entries for {len(scenarios)} scenarios")
     out: list = [None] * len(scenarios)
     groups: dict[tuple, list[_Member]] = {}
+    flexible: dict[tuple, list[tuple[_Member, object]]] = {}
     # A system's check against dt (its modes) is the same for every run with that dt: done once.
     queues: dict[tuple, tuple] = {}
-    for i, (sc, system) in enumerate(zip(scenarios, systems, strict=True)):
+    for i, (sc, system, road) in enumerate(zip(scenarios, systems, roads, strict=True)):
         try:
             system = system if system is not None else sc.bus().system()
+            if road is not None and alone_on is not None:
+                if not _reduced_lockstep_ok(sc, road):
+                    out[i] = alone_on(sc, system, road)
+                    continue
+                syss, offsets = _queue(sc, [(system, 0.0)])
+                place = _place(sc, syss, offsets, road, None)
+                (core,), u0, _ = _initial_state(sc, syss, place, road)
+                q0 = b"" if u0 is None else np.ascontiguousarray(u0, float).tobytes()
+                where = (core["x0"], core["y0"], core["speed"], place.n_steps)
+                coupling = (sc.coupling, sc.eps, sc.max_iter, sc.contact_loss)
+                key = (id(system), id(road), sc.dt, sc.beta, sc.gamma, coupling, where, q0)
+                flexible.setdefault(key, []).append(((i, system, place, core), u0))
+                continue
             if sc.road_model != "rigid" or sc.contact_loss:
                 out[i] = alone(sc, system)
                 continue
@@ -160,7 +196,48 @@ def _lockstep(
                 done.append((member, res))
         for (member, _), value in zip(done, finish(done), strict=True):
             out[member[0]] = value
+    for members in flexible.values():
+        (i0, _, _, core0), u0 = members[0]
+        sc0, road = scenarios[i0], roads[i0]
+        profiles, runs = [], []
+        for (_, _, place, core), _ in members:
+            prof = place.profile
+            runs.append({k: core[k] for k in ("x0", "y0", "speed", "q0", "v0")})
+            runs[-1].update(n_steps=place.n_steps, profile=len(profiles))
+            profiles.append((float(prof.x[0]), float(prof.dx), np.ascontiguousarray(prof.z, dtype=float)))
+        got = _core.simulate_lockstep(
+            core0,
+            profiles,
+            runs,
+            sc0.dt,
+            sc0.beta,
+            sc0.gamma,
+            road.core_data(u0),
+            coupling=sc0.coupling,
+            eps=sc0.eps,
+            max_iter=sc0.max_iter,
+            contact_loss=sc0.contact_loss,
+            threads=threads,
+        )
+        done = []
+        for (member, _), res in zip(members, got, strict=True):
+            if isinstance(res, Exception):  # the run alone says what failed, in simulate's words
+                out[member[0]] = _attempt(alone_on, scenarios[member[0]], member[1], road)
+            else:
+                done.append((member, res))
+        for (member, _), value in zip(done, finish(done), strict=True):
+            out[member[0]] = value
     return out
+
+
+def _reduced_lockstep_ok(sc: Scenario, road) -> bool:
+    """Whether a run of ``sc`` on ``road`` can step in lockstep: a reduced road of the scenario's road
+    model with a per-coordinate (Rayleigh) damping, the scenario's own bus only (no queue)."""
+    return (
+        sc.road_model == "reduced"
+        and getattr(road, "core_kind", None) == "reduced"
+        and np.ndim(road.arrays["damping"]) == 1
+    )
 
 
 def _attempt(f: Callable, *args, **kwargs) -> object:

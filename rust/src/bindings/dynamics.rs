@@ -64,15 +64,7 @@ fn simulate_pass_py<'py>(
     }
     let profile = profile_of(profile_x0, profile_dx, &profile_tracks)?;
     let nm = Newmark::new(dt, beta, gamma).map_err(super::to_py)?;
-    let coupling = match coupling {
-        "monolithic" => Coupling::Monolithic,
-        "iterative" => Coupling::Iterative { eps, max_iter },
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "coupling must be 'monolithic' or 'iterative', got {other:?}"
-            )))
-        }
-    };
+    let coupling = coupling_of(coupling, eps, max_iter)?;
     let opts = PassOptions {
         n_steps,
         divergence_limit,
@@ -164,6 +156,17 @@ fn simulate_pass_py<'py>(
         list.append(histories(py, v)?)?;
     }
     Ok((list, info))
+}
+
+/// The coupling named `name` ("monolithic" or "iterative", the latter with `eps` and `max_iter`).
+pub(crate) fn coupling_of(name: &str, eps: f64, max_iter: usize) -> PyResult<Coupling> {
+    match name {
+        "monolithic" => Ok(Coupling::Monolithic),
+        "iterative" => Ok(Coupling::Iterative { eps, max_iter }),
+        other => Err(PyValueError::new_err(format!(
+            "coupling must be 'monolithic' or 'iterative', got {other:?}"
+        ))),
+    }
 }
 
 /// The roughness profile from its start (m), spacing (m) and (tracks, samples) elevations (m).

@@ -314,6 +314,19 @@ pub(crate) fn reduced_road(d: &Bound<'_, PyDict>) -> PyResult<ReducedRoad> {
     Ok(road)
 }
 
+/// The basis and the optional initial coordinates ("q0") of a lockstep batch's road dict (the same
+/// dict as a pass's; "record" is not used: lockstep runs keep no pavement points).
+pub(crate) fn reduced_lanes_parts(
+    d: &Bound<'_, PyDict>,
+) -> PyResult<(Arc<ReducedBasis>, Option<Vec<f64>>)> {
+    let basis = basis_for_pass(d)?;
+    let q0 = match d.get_item("q0")? {
+        Some(q0) => Some(q0.extract::<PyReadonlyArray1<f64>>()?.as_array().to_vec()),
+        None => None,
+    };
+    Ok((basis, q0))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(build_reduced_road, m)?)?;
     m.add_function(wrap_pyfunction!(reduced_model_version, m)?)?;

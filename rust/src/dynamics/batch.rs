@@ -188,18 +188,20 @@ pub fn simulate_batch(
             .map(|l| l.and_then(Lane::finish))
             .collect()
     };
-    if opts
-        .cancel
-        .as_ref()
-        .is_some_and(|c| c.load(Ordering::Relaxed))
-    {
+    check_cancelled(opts.cancel.as_deref())?;
+    Ok(out)
+}
+
+/// A batch whose `cancel` flag was set ends with this error (its runs unfinished).
+pub(super) fn check_cancelled(cancel: Option<&AtomicBool>) -> Result<()> {
+    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
         return Err(HbrError::Simulation {
             step: 0,
             time: 0.0,
             message: "cancelled".into(),
         });
     }
-    Ok(out)
+    Ok(())
 }
 
 /// `f` over `items` on `threads` threads (contiguous shares), results in `items` order.

@@ -8,6 +8,8 @@
 //! * [`snapshots`] — a flexible road's displacement field kept every k-th step.
 //! * [`history_product`] — the flexible road's Newmark history term M·xm + C·xc.
 //! * [`batch`] — many rigid-road runs of one vehicle in lockstep (a campaign's inner loop).
+//! * [`lockstep`] — many runs of one vehicle on copies of one flexible road, in lockstep (a campaign's
+//!   inner loop on the reduced road).
 //! * [`pass`] — one whole pass: all vehicles, all steps, one call; its general loop.
 //! * `contact` — the contact forces of a step (monolithic, loss of contact, the paper's iteration).
 //! * `rigid` — the rigid road's own loop (vehicles independent, one product per step).
@@ -17,6 +19,7 @@ pub mod batch;
 mod contact;
 pub mod history_product;
 pub mod linear_road;
+pub mod lockstep;
 pub mod newmark;
 pub mod output;
 pub mod pass;
@@ -29,6 +32,7 @@ pub mod vehicle;
 pub use crate::fe::surface::{footprint_weights, Surface};
 pub use batch::{simulate_batch, BatchOptions, BatchOutput, BatchRun, Record};
 pub use linear_road::LinearRoad;
+pub use lockstep::{simulate_lockstep, LaneResponse, LaneRoad, Lanes, LockstepOptions, ROAD_LANES};
 pub use newmark::Newmark;
 pub use output::{PassOutput, VehicleOutput, VEHICLE_HISTORIES};
 pub use pass::{simulate_pass, Coupling, PassOptions};

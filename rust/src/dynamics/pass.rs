@@ -141,6 +141,26 @@ pub(super) fn diverged(
     }
 }
 
+/// The coupling options of a pass checked: the iteration's eps > 0 and max_iter >= 1, loss of contact
+/// only with the monolithic step.
+pub(super) fn check_coupling(coupling: Coupling, contact_loss: bool) -> Result<()> {
+    if contact_loss && matches!(coupling, Coupling::Iterative { .. }) {
+        return Err(HbrError::invalid(
+            "contact_loss",
+            "loss of contact needs coupling = monolithic",
+        ));
+    }
+    if let Coupling::Iterative { eps, max_iter } = coupling {
+        if !(eps > 0.0 && eps.is_finite()) || max_iter == 0 {
+            return Err(HbrError::invalid(
+                "coupling",
+                format!("iterative coupling needs eps > 0 and max_iter >= 1, got eps = {eps}, max_iter = {max_iter}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The vehicles of a pass, validated, with their steppers and histories to be written (refused before
 /// allocating when the histories could not fit), and the divergence limit of `opts`.
 pub(super) fn new_lives(
@@ -161,20 +181,7 @@ pub(super) fn new_lives(
             "a pass needs at least one time step",
         ));
     }
-    if opts.contact_loss && matches!(opts.coupling, Coupling::Iterative { .. }) {
-        return Err(HbrError::invalid(
-            "contact_loss",
-            "loss of contact needs coupling = monolithic",
-        ));
-    }
-    if let Coupling::Iterative { eps, max_iter } = opts.coupling {
-        if !(eps > 0.0 && eps.is_finite()) || max_iter == 0 {
-            return Err(HbrError::invalid(
-                "coupling",
-                format!("iterative coupling needs eps > 0 and max_iter >= 1, got eps = {eps}, max_iter = {max_iter}"),
-            ));
-        }
-    }
+    check_coupling(opts.coupling, opts.contact_loss)?;
     let limit = if opts.divergence_limit > 0.0 {
         opts.divergence_limit
     } else {
@@ -499,7 +506,14 @@ pub fn simulate_pass(
 }
 
 /// Store sample `step` of a vehicle; the contact force follows from the tyre law on the new state.
-fn record(live: &mut Live, step: usize, f: &[f64], r: &[f64], d: &[f64], places: &[ContactPlace]) {
+pub(super) fn record(
+    live: &mut Live,
+    step: usize,
+    f: &[f64],
+    r: &[f64],
+    d: &[f64],
+    places: &[ContactPlace],
+) {
     let (n, nc) = (live.stepper.n, live.stepper.nc);
     let st = &live.stepper;
     let out = live.out.histories_mut();

@@ -96,40 +96,28 @@ pub fn wdot(a: &[f64], w: &[f64], b: &[f64]) -> f64 {
     fold4(&s) + tail
 }
 
-/// The ten products Σ_i r[c]_i·w_i·r[d]_i, c ≤ d, of four rows, in one sweep: order (0,0), (0,1),
-/// (0,2), (0,3), (1,1), (1,2), (1,3), (2,2), (2,3), (3,3).
+/// The ten products Σ_i r[c]_i·w_i·r[d]_i, c ≤ d, of four rows: order (0,0), (0,1), (0,2), (0,3),
+/// (1,1), (1,2), (1,3), (2,2), (2,3), (3,3). Each product sums in W partial sums (element i into sum
+/// i mod W, (r[c]_i·w_i)·r[d]_i), folded as [`fold4`], plus the tail in order. On AVX2 the sums are
+/// held in registers by explicit intrinsics, two sweeps of five: written as plain loops, ten sums
+/// and their operands do not fit in the 16 registers, and the compiler spilled them and vectorised
+/// across the sums with shuffles (measured 2026-12-25: ~30 % of a lockstep step, ~20 % of a single
+/// road's). Both paths give the same bits.
 #[inline(always)]
 pub fn weighted_gram4(r: [&[f64]; 4], w: &[f64]) -> [f64; 10] {
     let n = r.iter().fold(w.len(), |n, x| n.min(x.len()));
-    let (r0, r1, r2, r3, w) = (&r[0][..n], &r[1][..n], &r[2][..n], &r[3][..n], &w[..n]);
-    let z = [0.0; W];
-    let (mut s0, mut s1, mut s2, mut s3, mut s4) = (z, z, z, z, z);
-    let (mut s5, mut s6, mut s7, mut s8, mut s9) = (z, z, z, z, z);
+    let rows = [&r[0][..n], &r[1][..n], &r[2][..n], &r[3][..n]];
+    let w = &w[..n];
     let m = n - n % W;
-    let mut i = 0;
-    while i < m {
-        let a: &[f64; W] = r0[i..i + W].try_into().expect("W values");
-        let b: &[f64; W] = r1[i..i + W].try_into().expect("W values");
-        let c: &[f64; W] = r2[i..i + W].try_into().expect("W values");
-        let d: &[f64; W] = r3[i..i + W].try_into().expect("W values");
-        let v: &[f64; W] = w[i..i + W].try_into().expect("W values");
-        for k in 0..W {
-            let (ta, tb, tc, td) = (a[k] * v[k], b[k] * v[k], c[k] * v[k], d[k] * v[k]);
-            s0[k] += ta * a[k];
-            s1[k] += ta * b[k];
-            s2[k] += ta * c[k];
-            s3[k] += ta * d[k];
-            s4[k] += tb * b[k];
-            s5[k] += tb * c[k];
-            s6[k] += tb * d[k];
-            s7[k] += tc * c[k];
-            s8[k] += tc * d[k];
-            s9[k] += td * d[k];
-        }
-        i += W;
-    }
-    let sums = [s0, s1, s2, s3, s4, s5, s6, s7, s8, s9];
-    let rows = [r0, r1, r2, r3];
+    #[cfg(target_arch = "x86_64")]
+    let sums = if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above); every row and w hold n >= m values.
+        unsafe { gram_sums_avx2(rows, w, m) }
+    } else {
+        gram_sums(rows, w, m)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let sums = gram_sums(rows, w, m);
     let mut g = [0.0; 10];
     let mut p = 0;
     for c in 0..4 {
@@ -140,6 +128,96 @@ pub fn weighted_gram4(r: [&[f64]; 4], w: &[f64]) -> [f64; 10] {
         }
     }
     g
+}
+
+/// The partial sums of [`weighted_gram4`] over the first m (a multiple of W) elements.
+#[inline(always)]
+fn gram_sums(r: [&[f64]; 4], w: &[f64], m: usize) -> [[f64; W]; 10] {
+    let mut s = [[0.0; W]; 10];
+    for i in 0..m {
+        let k = i % W;
+        let t = [
+            r[0][i] * w[i],
+            r[1][i] * w[i],
+            r[2][i] * w[i],
+            r[3][i] * w[i],
+        ];
+        let mut p = 0;
+        for c in 0..4 {
+            for d in c..4 {
+                s[p][k] += t[c] * r[d][i];
+                p += 1;
+            }
+        }
+    }
+    s
+}
+
+/// [`gram_sums`] with the ten sums in AVX2 registers (one register of W = 4 lanes each), in two
+/// sweeps: (0,0), (0,1), (0,2), (0,3), (1,1), then (1,2), (1,3), (2,2), (2,3), (3,3).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gram_sums_avx2(r: [&[f64]; 4], w: &[f64], m: usize) -> [[f64; W]; 10] {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    let (r0, r1, r2, r3, w) = (&r[0][..m], &r[1][..m], &r[2][..m], &r[3][..m], &w[..m]);
+    let mut out = [[0.0; W]; 10];
+    // SAFETY (every load): i + W <= m, within each slice of length m.
+    unsafe {
+        let (mut s0, mut s1, mut s2, mut s3, mut s4) = (
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+        );
+        let mut i = 0;
+        while i < m {
+            let v = _mm256_loadu_pd(w.as_ptr().add(i));
+            let a = _mm256_loadu_pd(r0.as_ptr().add(i));
+            let b = _mm256_loadu_pd(r1.as_ptr().add(i));
+            let (ta, tb) = (_mm256_mul_pd(a, v), _mm256_mul_pd(b, v));
+            s0 = _mm256_add_pd(s0, _mm256_mul_pd(ta, a));
+            s1 = _mm256_add_pd(s1, _mm256_mul_pd(ta, b));
+            s2 = _mm256_add_pd(s2, _mm256_mul_pd(ta, _mm256_loadu_pd(r2.as_ptr().add(i))));
+            s3 = _mm256_add_pd(s3, _mm256_mul_pd(ta, _mm256_loadu_pd(r3.as_ptr().add(i))));
+            s4 = _mm256_add_pd(s4, _mm256_mul_pd(tb, b));
+            i += W;
+        }
+        for (o, s) in out[..5].iter_mut().zip([s0, s1, s2, s3, s4]) {
+            _mm256_storeu_pd(o.as_mut_ptr(), s);
+        }
+        let (mut s5, mut s6, mut s7, mut s8, mut s9) = (
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+        );
+        i = 0;
+        while i < m {
+            let v = _mm256_loadu_pd(w.as_ptr().add(i));
+            let b = _mm256_loadu_pd(r1.as_ptr().add(i));
+            let c = _mm256_loadu_pd(r2.as_ptr().add(i));
+            let d = _mm256_loadu_pd(r3.as_ptr().add(i));
+            let (tb, tc, td) = (
+                _mm256_mul_pd(b, v),
+                _mm256_mul_pd(c, v),
+                _mm256_mul_pd(d, v),
+            );
+            s5 = _mm256_add_pd(s5, _mm256_mul_pd(tb, c));
+            s6 = _mm256_add_pd(s6, _mm256_mul_pd(tb, d));
+            s7 = _mm256_add_pd(s7, _mm256_mul_pd(tc, c));
+            s8 = _mm256_add_pd(s8, _mm256_mul_pd(tc, d));
+            s9 = _mm256_add_pd(s9, _mm256_mul_pd(td, d));
+            i += W;
+        }
+        for (o, s) in out[5..].iter_mut().zip([s5, s6, s7, s8, s9]) {
+            _mm256_storeu_pd(o.as_mut_ptr(), s);
+        }
+    }
+    out
 }
 
 /// (r[c]·x, r[c]·y) for each of four rows, in one sweep over x and y.
@@ -196,6 +274,31 @@ pub fn sub_weighted4(r: [&[f64]; 4], f: [f64; 4], w: &[f64], x: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Gram sums with AVX2 intrinsics are the portable loop's, bit for bit.
+    #[test]
+    fn gram_sums_are_the_same_on_every_path() {
+        for n in [0, 4, 8, 12, 64, 588] {
+            let rows: Vec<Vec<f64>> = (0..4)
+                .map(|c| {
+                    (0..n)
+                        .map(|i| ((i * (c + 3)) as f64 * 0.37).sin())
+                        .collect()
+                })
+                .collect();
+            let w: Vec<f64> = (0..n)
+                .map(|i| 0.5 + (i as f64 * 0.23).cos().abs())
+                .collect();
+            let r = [&rows[0][..], &rows[1][..], &rows[2][..], &rows[3][..]];
+            let plain = gram_sums(r, &w, n);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 is supported (checked just above); the slices hold n values.
+                let fast = unsafe { gram_sums_avx2(r, &w, n) };
+                assert_eq!(plain, fast, "n = {n}");
+            }
+        }
+    }
 
     /// Against the plain sums, on lengths that leave every remainder of the lanes.
     #[test]

@@ -9,6 +9,8 @@
 //! * `load_space` — the loads a tyre on each wheel path can apply (the build's first block).
 //! * `probe` — the moving unit load the a-posteriori estimate runs on each reduced model.
 //! * [`road`] — [`road::ReducedRoad`], the core's [`crate::dynamics::Road`] on that basis.
+//! * `lanes` — [`ReducedLanes`]: four copies of the reduced road stepped together for a lockstep block
+//!   of runs ([`crate::dynamics::lockstep`]).
 //! * `track` — one contact's footprint load in the basis coordinates along x, interpolated exactly
 //!   between the break points of its weights.
 //! * `kernels` — the dot products and updates of its step, in SIMD-friendly form.
@@ -16,6 +18,7 @@
 pub mod basis;
 mod dense;
 mod kernels;
+mod lanes;
 mod load_space;
 mod probe;
 pub mod road;
@@ -24,6 +27,7 @@ mod track;
 pub use basis::{
     build_basis, BasisOptions, BuildReport, ReducedBasis, ReducedDamping, WheelPath, MODEL_VERSION,
 };
+pub use lanes::ReducedLanes;
 pub use road::ReducedRoad;
 
 #[cfg(test)]

@@ -46,7 +46,7 @@ fn dense_times(a: &[f64], x: &[f64], y: &mut [f64]) {
 
 /// Rows c0..c0 + 4 of n_b values of `phi` (row-major, `nc` rows), `zeros` for those beyond nc.
 #[inline(always)]
-fn four_rows<'a>(
+pub(super) fn four_rows<'a>(
     phi: &'a [f64],
     nb: usize,
     nc: usize,
@@ -64,8 +64,7 @@ fn four_rows<'a>(
 }
 
 /// A diagonal K̂'s answer at the contacts whose φ are the rows of `phi`: d0 = −φᵀq_free,
-/// v0 = −φᵀq̇_free, G = φᵀK̂⁻¹φ (`inv` = 1/K̂), H = a1·G. Four contacts a sweep (their d0 and v0 in
-/// one, every pair of G in another); pairs across groups one weighted product each.
+/// v0 = −φᵀq̇_free ([`diagonal_gram`] for G and H). Four contacts a sweep.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn diagonal_response(
@@ -82,20 +81,43 @@ fn diagonal_response(
     for c0 in (0..nc).step_by(4) {
         let r = four_rows(phi, nb, nc, c0, zeros);
         let dv = dots2x4(r, q_free, v_free);
+        for k in 0..4 {
+            if c0 + k < nc {
+                out.d0[c0 + k] = -dv[k].0;
+                out.v0[c0 + k] = -dv[k].1;
+            }
+        }
+    }
+    diagonal_gram(phi, nb, inv, zeros, a1, &mut out.g, &mut out.h);
+}
+
+/// A diagonal K̂'s flexibility between the contacts whose φ are the rows of `phi` (n_c = g.len()^½):
+/// G = φᵀK̂⁻¹φ (`inv` = 1/K̂), H = a1·G, row-major. Four contacts a sweep (every pair of a group in
+/// one), pairs across groups one weighted product each. What the places alone fix: a lockstep
+/// block's lanes share it.
+#[inline(always)]
+pub(super) fn diagonal_gram(
+    phi: &[f64],
+    nb: usize,
+    inv: &[f64],
+    zeros: &[f64],
+    a1: f64,
+    g_out: &mut [f64],
+    h_out: &mut [f64],
+) {
+    let nc = phi.len() / nb.max(1);
+    for c0 in (0..nc).step_by(4) {
+        let r = four_rows(phi, nb, nc, c0, zeros);
         let g = weighted_gram4(r, inv);
         let mut p = 0;
         for k in 0..4 {
             for l in k..4 {
                 let (ci, cj) = (c0 + k, c0 + l);
                 if cj < nc {
-                    out.g[ci * nc + cj] = g[p];
-                    out.g[cj * nc + ci] = g[p];
+                    g_out[ci * nc + cj] = g[p];
+                    g_out[cj * nc + ci] = g[p];
                 }
                 p += 1;
-            }
-            if c0 + k < nc {
-                out.d0[c0 + k] = -dv[k].0;
-                out.v0[c0 + k] = -dv[k].1;
             }
         }
         for ci in c0..(c0 + 4).min(nc) {
@@ -105,14 +127,57 @@ fn diagonal_response(
                     inv,
                     &phi[cj * nb..(cj + 1) * nb],
                 );
-                out.g[ci * nc + cj] = g;
-                out.g[cj * nc + ci] = g;
+                g_out[ci * nc + cj] = g;
+                g_out[cj * nc + ci] = g;
             }
         }
     }
-    for (h, g) in out.h.iter_mut().zip(&out.g) {
+    for (h, g) in h_out.iter_mut().zip(g_out.iter()) {
         *h = a1 * g;
     }
+}
+
+/// The diagonal K̂'s per-coordinate factors for Newmark constants `a` and modal damping `c`:
+/// (1/K̂, f_q, f_v, f_a) with q_free = f_q·q + f_v·q̇ + f_a·q̈.
+pub(super) fn diagonal_factors(omega2: &[f64], c: &[f64], a: &[f64; 8]) -> [Vec<f64>; 4] {
+    let nb = omega2.len();
+    let inv: Vec<f64> = (0..nb)
+        .map(|k| 1.0 / (omega2[k] + a[0] + a[1] * c[k]))
+        .collect();
+    let factor =
+        |m: f64, d: f64| -> Vec<f64> { (0..nb).map(|k| (m + d * c[k]) * inv[k]).collect() };
+    [
+        inv.clone(),
+        factor(a[0], a[1]),
+        factor(a[2], a[4]),
+        factor(a[3], a[5]),
+    ]
+}
+
+/// Every contact of `places` on a wheel path the basis was built for, else an error naming it.
+pub(super) fn check_wheel_paths(basis: &ReducedBasis, places: &[ContactPlace]) -> Result<()> {
+    for p in places {
+        if !basis.paths.iter().any(|w| w.carries(p.y, &p.footprint)) {
+            let known: Vec<String> = basis
+                .paths
+                .iter()
+                .map(|w| format!("y = {:.4} m ({:?})", w.y, w.footprint))
+                .collect();
+            return Err(HbrError::invalid(
+                "reduced road",
+                format!(
+                    "vehicle {}, contact {} runs at y = {:.4} m with footprint {:?}, not on a wheel path \
+                     of the reduced basis ({}); build the basis for these wheel paths",
+                    p.vehicle,
+                    p.contact,
+                    p.y,
+                    p.footprint,
+                    known.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 pub struct ReducedRoad {
@@ -224,50 +289,14 @@ impl Road for ReducedRoad {
     /// Forms K̂ for the pass's Newmark constants and checks that every contact runs on a wheel path
     /// the basis was built for.
     fn start(&mut self, places: &[ContactPlace], _static: &[f64], nm: &Newmark) -> Result<()> {
-        for p in places {
-            if !self
-                .basis
-                .paths
-                .iter()
-                .any(|w| w.carries(p.y, &p.footprint))
-            {
-                let known: Vec<String> = self
-                    .basis
-                    .paths
-                    .iter()
-                    .map(|w| format!("y = {:.4} m ({:?})", w.y, w.footprint))
-                    .collect();
-                return Err(HbrError::invalid(
-                    "reduced road",
-                    format!(
-                        "vehicle {}, contact {} runs at y = {:.4} m with footprint {:?}, not on a wheel path \
-                         of the reduced basis ({}); build the basis for these wheel paths",
-                        p.vehicle,
-                        p.contact,
-                        p.y,
-                        p.footprint,
-                        known.join(", ")
-                    ),
-                ));
-            }
-        }
+        check_wheel_paths(&self.basis, places)?;
         let a = nm.constants();
         let nb = self.q.len();
         let w2 = &self.basis.omega2;
         self.eff = Some(match &self.basis.damping {
             ReducedDamping::Diagonal(c) => {
-                let inv: Vec<f64> = (0..nb)
-                    .map(|k| 1.0 / (w2[k] + a[0] + a[1] * c[k]))
-                    .collect();
-                let factor = |m: f64, d: f64| -> Vec<f64> {
-                    (0..nb).map(|k| (m + d * c[k]) * inv[k]).collect()
-                };
-                Effective::Diagonal {
-                    fq: factor(a[0], a[1]),
-                    fv: factor(a[2], a[4]),
-                    fa: factor(a[3], a[5]),
-                    inv,
-                }
+                let [inv, fq, fv, fa] = diagonal_factors(w2, c, &a);
+                Effective::Diagonal { inv, fq, fv, fa }
             }
             ReducedDamping::Dense(c) => {
                 let khat = nalgebra::DMatrix::from_fn(nb, nb, |i, j| {

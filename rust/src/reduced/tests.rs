@@ -535,3 +535,188 @@ fn ritz_values_scale_with_the_stiffness() {
         "Ritz values: stiff / (s soft) - 1 up to {worst:.2e}"
     );
 }
+
+/// `count` quarter cars of `quarter_car` in one vehicle (block-diagonal matrices), 1.5 m apart,
+/// alternately on the wheel paths y = 1 m and y = 2 m: a vehicle with more contacts than one group of
+/// four.
+fn train(count: usize) -> crate::dynamics::VehicleModel {
+    let one = quarter_car(0.0, 0.0, 1.0).model;
+    let n = 2 * count;
+    let mut m = crate::dynamics::VehicleModel {
+        n,
+        m: vec![0.0; n * n],
+        c: vec![0.0; n * n],
+        k: vec![0.0; n * n],
+        contacts: Vec::new(),
+    };
+    for car in 0..count {
+        for i in 0..2 {
+            for j in 0..2 {
+                let (big, small) = ((2 * car + i) * n + 2 * car + j, i * 2 + j);
+                m.m[big] = one.m[small];
+                m.c[big] = one.c[small];
+                m.k[big] = one.k[small];
+            }
+        }
+        let mut ct = one.contacts[0].clone();
+        ct.dof = 2 * car + 1;
+        ct.x = -1.5 * car as f64;
+        ct.y = if car % 2 == 0 { 1.0 } else { 2.0 };
+        m.contacts.push(ct);
+    }
+    m
+}
+
+/// A profile like `profile_scaled(amp)` with its waves shifted by `phase` (rad), `len` samples long.
+fn profile_phased(amp: f64, phase: f64, len: usize) -> RoughnessProfile {
+    let dx = 0.02;
+    let z = (0..len)
+        .map(|i| {
+            let x = -8.0 + i as f64 * dx;
+            let ramp = (x + 8.0).min(1.0);
+            amp * ramp * (0.004 * (x * 2.1 + phase).sin() + 0.002 * (x * 7.3 + 0.5 - phase).sin())
+        })
+        .collect();
+    RoughnessProfile::new(-8.0, dx, vec![z]).unwrap()
+}
+
+/// Runs in lockstep on copies of the reduced road (`ReducedLanes`, four lanes a block) against each
+/// run's own single pass on `ReducedRoad`: six runs (a full block and one with two idle lanes), a
+/// vehicle of one contact and one of five (two groups of four), monolithic, with loss of contact and
+/// iterative: every history equal to round-off (the lanes sum the road's dot products in another
+/// order); threads change no bit; a run that leaves its profile fails alone, as its single pass does.
+#[test]
+fn lockstep_lanes_equal_single_passes() {
+    use crate::dynamics::{simulate_lockstep, BatchRun, LockstepOptions};
+    use crate::reduced::ReducedLanes;
+    let fe = model(false);
+    let nm = Newmark::average_acceleration(1e-3).unwrap();
+    let b = Arc::new(basis(&fe, &[1.0, 2.0], 0.005));
+    let steps = 600;
+    for (cars, coupling, loss) in [
+        (1, Coupling::Monolithic, false),
+        (5, Coupling::Monolithic, false),
+        (5, Coupling::Monolithic, true),
+        (
+            5,
+            Coupling::Iterative {
+                eps: 1e-9,
+                max_iter: 60,
+            },
+            false,
+        ),
+    ] {
+        let model = train(cars);
+        let amp = if loss { 15.0 } else { 1.0 };
+        // Run 2's profile ends before the pass does.
+        let profs: Vec<RoughnessProfile> = (0..6)
+            .map(|i| {
+                profile_phased(
+                    amp * (0.6 + 0.15 * i as f64),
+                    0.7 * i as f64,
+                    if i == 2 { 900 } else { 2000 },
+                )
+            })
+            .collect();
+        let runs: Vec<BatchRun> = profs
+            .iter()
+            .map(|p| BatchRun {
+                x0: 0.5,
+                y0: 0.0,
+                speed: 20.0,
+                q0: vec![0.0; model.n],
+                v0: vec![0.0; model.n],
+                profile: p,
+                n_steps: steps,
+            })
+            .collect();
+        let opts = |threads| LockstepOptions {
+            coupling,
+            contact_loss: loss,
+            threads,
+            ..Default::default()
+        };
+        let lanes = || ReducedLanes::of_validated(Arc::clone(&b));
+        let lock = simulate_lockstep(&model, &runs, lanes, &nm, &opts(1)).unwrap();
+        let lock2 = simulate_lockstep(&model, &runs, lanes, &nm, &opts(2)).unwrap();
+        let mut lifted = 0;
+        for (i, (run, got)) in runs.iter().zip(&lock).enumerate() {
+            let popts = PassOptions {
+                n_steps: steps,
+                coupling,
+                contact_loss: loss,
+                ..Default::default()
+            };
+            let single = simulate_pass(
+                &[run.vehicle(&model)],
+                &mut ReducedRoad::new(Arc::clone(&b), vec![]).unwrap(),
+                run.profile,
+                &nm,
+                &popts,
+            );
+            let what = format!("{cars} cars, {coupling:?}, loss {loss}, run {i}");
+            match (single, got, &lock2[i]) {
+                (Ok(mut s), Ok(g), Ok(g2)) => {
+                    let s = s.vehicles.remove(0);
+                    for (name, x, y) in [
+                        ("force", g.contact_force(), s.contact_force()),
+                        ("deflection", g.road_deflection(), s.road_deflection()),
+                        ("acceleration", g.a(), s.a()),
+                    ] {
+                        let e = rel_rms(x, y);
+                        assert!(e < 1e-10, "{what}: {name} differs by {e}");
+                    }
+                    assert_eq!(g.contact_force(), g2.contact_force(), "{what}: threads");
+                    assert_eq!(g.a(), g2.a(), "{what}: threads");
+                    lifted += g.contact_force().iter().filter(|&&p| p == 0.0).count();
+                    assert_ne!(i, 2, "{what}: run 2 should leave its profile");
+                }
+                (Err(es), Err(eg), Err(_)) => {
+                    assert_eq!(es.to_string(), eg.to_string(), "{what}");
+                    assert!(
+                        es.to_string().contains("outside the roughness profile"),
+                        "{es}"
+                    );
+                }
+                (s, g, _) => panic!(
+                    "{what}: single {:?} vs lockstep {:?}",
+                    s.err(),
+                    g.as_ref().err()
+                ),
+            }
+        }
+        assert_eq!(
+            loss,
+            lifted > 0,
+            "{cars} cars, loss {loss}: {lifted} lifted samples"
+        );
+    }
+    // Runs that do not share their places are refused, naming the run.
+    let model = train(1);
+    let p = profile();
+    let mk = |x0| BatchRun {
+        x0,
+        y0: 0.0,
+        speed: 20.0,
+        q0: vec![0.0; 2],
+        v0: vec![0.0; 2],
+        profile: &p,
+        n_steps: 10,
+    };
+    let err = simulate_lockstep(
+        &model,
+        &[mk(0.5), mk(0.6)],
+        || ReducedLanes::of_validated(Arc::clone(&b)),
+        &nm,
+        &LockstepOptions {
+            threads: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("runs[1]") && err.contains("same start"),
+        "{err}"
+    );
+}
