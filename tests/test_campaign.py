@@ -474,9 +474,15 @@ def test_a_worker_reads_the_reduced_road_once_and_rows_equal_simulate(monkeypatc
     assert table.column("error").null_count == table.num_rows == 9 and len(built) == 1
     direct = hbr.simulate(camp.plan(2).scenario)  # builds its road itself (from the disk cache)
     assert direct.info["reduced_road"]["source"] == "cache"
-    # Reduced-road runs step in lockstep on copies of the road: simulate's values to round-off.
-    want = direct.metrics()["front"]["a_w_paper_m_s2"]
-    assert table.column("a_w_paper_m_s2").to_pylist()[6] == pytest.approx(want, rel=1e-9)
+    # Runs at different speeds do not share their tyres' places: each is simulate's own pass.
+    assert table.column("a_w_paper_m_s2").to_pylist()[6] == direct.metrics()["front"]["a_w_paper_m_s2"]
+    # Runs that differ only in their roughness step in lockstep on copies of the road (four a block):
+    # simulate's values to round-off, the same bits whatever runs share the chunk.
+    rough = Campaign(base, vary={"road_class": Choice(["B", "C"])}, runs=5, seed=3)
+    together, alone = run_chunk(rough, [0, 1, 2, 3, 4]), run_chunk(rough, [4])
+    assert together.slice(12).to_pylist() == alone.to_pylist() and len(built) == 1
+    want = hbr.simulate(rough.plan(4).scenario).metrics()["rear"]["a_w_iso2631_m_s2"]
+    assert together.column("a_w_iso2631_m_s2").to_pylist()[14] == pytest.approx(want, rel=1e-9)
     # Another load is another footprint, hence another basis (another key).
     light = base.with_overrides(load="no-load")
     assert key(light, [light.bus().system()]) != key(base, [base.bus().system()])

@@ -5,11 +5,12 @@ The bus's rigid-road runs of a chunk (no traffic stream, no loss of contact, no 
 through :func:`hbr.simulation.batch_metrics`, :data:`BATCH` at a time: the core steps them in lockstep
 keeping only their accelerations, the passengers' signals are formed from them as ``simulate`` forms
 them, and each run's metrics are ``simulate(...).metrics()``'s bit for bit. The bus's reduced-road runs
-(no traffic stream, no kept histories) go the same way on copies of the worker's reduced road, four
+of a campaign that varies only what :data:`LOCKSTEP_VARY` names (the roughness, the contact solve: the
+tyres are at the same places in every run) go the same way on copies of the worker's reduced road, four
 runs a lockstep block of the core (``hbr._core.simulate_lockstep``); their metrics equal ``simulate``'s
-to round-off (~1e-11 relative), and every such run goes this way, so its rows never depend on which
-runs shared its chunk. The other runs, and a run the batch reports failed (so that its error row is
-the single run's), are simulated one by one (:func:`hbr.simulate`).
+to round-off (~1e-11 relative). Which way a run goes depends on the spec alone, so its rows never
+depend on which runs shared its chunk. The other runs, and a run the batch reports failed (so that its
+error row is the single run's), are simulated one by one (:func:`hbr.simulate`).
 
 Every engine (in-process, process pool, Dask) calls :func:`run_chunk`, so a run's rows depend on the
 run number and the spec only. A run that raises becomes one row with its ``error``; the chunk goes on.
@@ -38,6 +39,23 @@ __all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "
 #: lanes, keeping their accelerations: ~1.2 MB a run of the paper's pass), two on the reduced road
 #: (hbr._core.simulate_lockstep's 4 lanes).
 BATCH = 8
+
+#: Scenario fields a campaign may vary while its reduced-road runs still step in lockstep: the ones that
+#: change the roughness or the contact solve, never where the tyres are (a lockstep block shares its
+#: tyres' places; a run alone in a block costs the block, ~2.3 single passes on the default mesh).
+LOCKSTEP_VARY = frozenset(
+    {
+        "road_class",
+        "seed",
+        "profile_method",
+        "profile_dx",
+        "profile_file",
+        "contact_loss",
+        "coupling",
+        "eps",
+        "max_iter",
+    }
+)
 
 #: Scenario fields that define a built road (two runs with equal values share one).
 ROAD_FIELDS = ("road_model", "mesh", "element", "friction", "lane", "pavement_points")
@@ -201,7 +219,7 @@ def _batched_rows(campaign: Campaign, runs: list[int]) -> dict[int, list[dict[st
                 continue
             if sc.road_model == "rigid" and not sc.contact_loss:
                 road = None
-            elif sc.road_model == "reduced":
+            elif sc.road_model == "reduced" and set(campaign.vary) <= LOCKSTEP_VARY:
                 road = worker_road(sc, [bus_system(sc)])
             else:
                 continue
