@@ -171,11 +171,16 @@ def campaign_reduced_runs_per_s(quick: bool) -> dict:
     runs = 20 if quick else 100
     camp = Campaign(hbr.Scenario(road_model="reduced", mesh="default"), runs=runs, seed=12)
     _timed(Campaign(camp.base, runs=2, seed=12), workers=2)  # builds (and caches) the reduced road
-    rate = runs / _timed(camp, workers=2)
+    s = _stats([runs / _timed(camp, workers=2) for _ in range(1 if quick else REPEATS)])
     return {
-        "value": rate,
+        "value": s["median"],
         "unit": "runs/s",
         "meaning": f"paper case, default-mesh reduced road, 2 local workers, {runs} runs (target >= 30)",
+        "min": s["min"],
+        "max": s["max"],
+        "runs": runs,
+        "note": "a new roughness per run only: the runs step four at a time in lockstep on copies of the "
+        "reduced road (hbr._core.simulate_lockstep)",
     }
 
 
