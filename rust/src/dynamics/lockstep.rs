@@ -21,8 +21,8 @@ use crate::dynamics::contact::ContactSystem;
 use crate::dynamics::newmark::{advance, velocity, Newmark};
 use crate::dynamics::output::VehicleOutput;
 use crate::dynamics::pass::{
-    check_coupling, diverged, in_bounds, new_lives, record, sample_contacts, Coupling, Live,
-    PassOptions,
+    check_coupling, diverged, divergence_limit, in_bounds, new_lives, record, sample_contacts,
+    Coupling, Live, PassOptions,
 };
 use crate::dynamics::road::{ContactPlace, RoadResponse, Step};
 use crate::dynamics::vehicle::VehicleModel;
@@ -211,8 +211,7 @@ fn step_block<R: LaneRoad>(
     let mut members: Vec<std::result::Result<Member, HbrError>> = block
         .iter()
         .map(|r| {
-            let (mut lives, limit) = new_lives(&[r.vehicle(model)], r.profile, nm, &pass_opts)?;
-            let _ = limit;
+            let (mut lives, _) = new_lives(&[r.vehicle(model)], r.profile, nm, &pass_opts)?;
             Ok(Member {
                 live: lives.remove(0),
                 sys: ContactSystem::new(nc),
@@ -229,11 +228,7 @@ fn step_block<R: LaneRoad>(
             })
         })
         .collect();
-    let limit = if opts.divergence_limit > 0.0 {
-        opts.divergence_limit
-    } else {
-        1.0e3
-    };
+    let limit = divergence_limit(opts.divergence_limit);
 
     // Sample 0: every lane's road at rest in its initial state; the places are the same for all runs.
     let sample = |m: &mut Member, at: Step, profile| -> Result<()> {

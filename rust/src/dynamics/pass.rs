@@ -141,6 +141,16 @@ pub(super) fn diverged(
     }
 }
 
+/// The displacement magnitude (m or rad) beyond which a state is divergent: `requested` when > 0, else
+/// 1e3.
+pub(super) fn divergence_limit(requested: f64) -> f64 {
+    if requested > 0.0 {
+        requested
+    } else {
+        1.0e3
+    }
+}
+
 /// The coupling options of a pass checked: the iteration's eps > 0 and max_iter >= 1, loss of contact
 /// only with the monolithic step.
 pub(super) fn check_coupling(coupling: Coupling, contact_loss: bool) -> Result<()> {
@@ -182,11 +192,7 @@ pub(super) fn new_lives(
         ));
     }
     check_coupling(opts.coupling, opts.contact_loss)?;
-    let limit = if opts.divergence_limit > 0.0 {
-        opts.divergence_limit
-    } else {
-        1.0e3
-    };
+    let limit = divergence_limit(opts.divergence_limit);
     let ns = opts.n_steps.saturating_add(1);
     // The histories are sized by the user's dt and distance: refuse them before allocating.
     let values_per_sample: usize = runs
