@@ -216,7 +216,7 @@ def test_batch_metrics_on_the_reduced_road_equal_simulate_to_round_off():
     scenarios = [base.with_overrides(seed=s, road_class="BCD"[s % 3]) for s in range(6)]
     scenarios += [
         base.with_overrides(seed=7, road_class="D", load="no-load", contact_loss=True),
-        base.with_overrides(seed=8, coupling="iterative", eps=1e-8),
+        base.with_overrides(seed=8, coupling="iterative"),  # the default eps: stops early
         base.with_overrides(seed=9, dt=0.05),  # too coarse for the wheel hop: simulate refuses it
     ]
     systems = [s.bus().system() if s.load != base.load else system for s in scenarios]

@@ -280,10 +280,8 @@ fn step_block<R: LaneRoad>(
         }
         let acc = st.acceleration(&m.live.state[..n], &m.live.state[n..2 * n], &m.f);
         m.live.state[2 * n..].copy_from_slice(&acc);
+        // m.p stays zero: the general loop's first step starts its iteration from P = 0 too.
         record(&mut m.live, 0, &m.f, &m.r, &m.d, &m.places);
-        for j in 0..nc {
-            m.p[j] = m.live.out.contact_force()[j];
-        }
     }
 
     let mut lresp = LaneResponse::zeros(nc);

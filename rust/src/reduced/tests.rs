@@ -599,9 +599,11 @@ fn lockstep_lanes_equal_single_passes() {
         (5, Coupling::Monolithic, true),
         (
             5,
+            // The scenario default's loose tolerance: the iteration stops early, so any difference
+            // in where it starts (or how it goes) shows in the forces.
             Coupling::Iterative {
-                eps: 1e-9,
-                max_iter: 60,
+                eps: 0.01,
+                max_iter: 50,
             },
             false,
         ),
