@@ -210,7 +210,7 @@ def test_batch_metrics_on_the_reduced_road_equal_simulate_to_round_off():
     from hbr.road_models import reduced_road
     from hbr.simulation import batch_metrics
 
-    base = Scenario(road_model="reduced", mesh="coarse", distance=8.0, lead_in=1.0, speed_kmh=54.0)
+    base = Scenario(road_model="reduced", mesh="coarse", distance=16.0, lead_in=1.0, speed_kmh=54.0)
     system = base.bus().system()
     road = reduced_road(base, system)
     scenarios = [base.with_overrides(seed=s, road_class="BCD"[s % 3]) for s in range(6)]
@@ -223,12 +223,15 @@ def test_batch_metrics_on_the_reduced_road_equal_simulate_to_round_off():
     roads = [reduced_road(s, sy) for s, sy in zip(scenarios, systems, strict=True)]
     got = batch_metrics(scenarios, systems=systems, roads=roads)
     alone = batch_metrics(scenarios[2:3], systems=systems[2:3], roads=roads[2:3])
+    compared = 0
     for k, (sc, sy, rd, g) in enumerate(zip(scenarios, systems, roads, got, strict=True)):
         try:
             want = simulate(sc, system=sy, road=rd).metrics()
         except ValueError as exc:
+            assert k == 8  # only the run with the coarse dt
             assert type(g) is type(exc) and str(g) == str(exc)
             continue
+        compared += 1
         if k == 2:
             assert alone[0] == g  # company changes no bit
         for who, row in want.items():
@@ -237,9 +240,31 @@ def test_batch_metrics_on_the_reduced_road_equal_simulate_to_round_off():
                     assert g[who][key] == pytest.approx(value, rel=1e-9, abs=1e-12), (k, who, key)
                 else:
                     assert g[who][key] == value, (k, who, key)
+    assert compared == 8
     with pytest.raises(ValueError, match=r"runs\[1\].*same start"):
         vehicle = system.core_dict(x0=5.0, speed=base.speed, y0=road.y_centre)
         run = {"y0": road.y_centre, "speed": base.speed, "q0": vehicle["q0"], "v0": vehicle["v0"]}
         profile = (-1.0, 0.05, np.zeros((2, 4000)))
         runs = [dict(run, x0=5.0, n_steps=10, profile=0), dict(run, x0=6.0, n_steps=10, profile=0)]
         _core.simulate_lockstep(vehicle, [profile], runs, 1e-3, 0.25, 0.5, road.core_data())
+
+
+def test_batch_metrics_runs_a_refused_lockstep_block_one_by_one(monkeypatch):
+    """A block the core refuses as a whole (its road, the memory) is not lost: each of its runs goes
+    through ``simulate`` and gets its own value (or error)."""
+    from hbr import _core
+    from hbr.road_models import reduced_road
+    from hbr.simulation import batch_metrics
+
+    base = Scenario(road_model="reduced", mesh="coarse", distance=16.0, lead_in=1.0, speed_kmh=54.0)
+    system = base.bus().system()
+    road = reduced_road(base, system)
+    scenarios = [base.with_overrides(seed=s) for s in range(2)]
+
+    def refuse(*args, **kwargs):
+        raise MemoryError("the time histories of a batch of 2 runs would need 1 TB")
+
+    monkeypatch.setattr(_core, "simulate_lockstep", refuse)
+    got = batch_metrics(scenarios, systems=system, roads=[road, road])
+    for sc, g in zip(scenarios, got, strict=True):
+        assert g == simulate(sc, system=system, road=road).metrics()

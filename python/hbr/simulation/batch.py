@@ -205,20 +205,23 @@ def _lockstep(
             runs.append({k: core[k] for k in ("x0", "y0", "speed", "q0", "v0")})
             runs[-1].update(n_steps=place.n_steps, profile=len(profiles))
             profiles.append((float(prof.x[0]), float(prof.dx), np.ascontiguousarray(prof.z, dtype=float)))
-        got = _core.simulate_lockstep(
-            core0,
-            profiles,
-            runs,
-            sc0.dt,
-            sc0.beta,
-            sc0.gamma,
-            road.core_data(u0),
-            coupling=sc0.coupling,
-            eps=sc0.eps,
-            max_iter=sc0.max_iter,
-            contact_loss=sc0.contact_loss,
-            threads=threads,
-        )
+        try:
+            got = _core.simulate_lockstep(
+                core0,
+                profiles,
+                runs,
+                sc0.dt,
+                sc0.beta,
+                sc0.gamma,
+                road.core_data(u0),
+                coupling=sc0.coupling,
+                eps=sc0.eps,
+                max_iter=sc0.max_iter,
+                contact_loss=sc0.contact_loss,
+                threads=threads,
+            )
+        except Exception as exc:  # refused as a whole (the road, memory): each run alone says why
+            got = [exc] * len(members)
         done = []
         for (member, _), res in zip(members, got, strict=True):
             if isinstance(res, Exception):  # the run alone says what failed, in simulate's words
