@@ -87,7 +87,8 @@ def batch_metrics(
         for k, ((i, system, place, _), res) in enumerate(done):
             sc, a = scenarios[i], res["a"]
             if not check.all_finite(a):  # simulate's Result.validate refuses it: let it say so
-                out[k] = _attempt(alone, sc, system)
+                road = roads[i] if roads is not None else None
+                out[k] = _attempt(alone, sc, system) if road is None else _attempt(alone_on, sc, system, road)
                 continue
             # Only the evaluated samples (after the lead-in) are formed: the rows are the same, row by row.
             e = _eval_start(sc)
@@ -155,12 +156,16 @@ def _lockstep(
                 if not _reduced_lockstep_ok(sc, road):
                     out[i] = alone_on(sc, system, road)
                     continue
-                syss, offsets = _queue(sc, [(system, 0.0)])
+                if (id(system), sc.dt) not in queues:
+                    queues[(id(system), sc.dt)] = _queue(sc, [(system, 0.0)])
+                syss, offsets = queues[(id(system), sc.dt)]
                 place = _place(sc, syss, offsets, road, None)
                 (core,), u0, _ = _initial_state(sc, syss, place, road)
                 q0 = b"" if u0 is None else np.ascontiguousarray(u0, float).tobytes()
                 where = (core["x0"], core["y0"], core["speed"], place.n_steps)
-                coupling = (sc.coupling, sc.eps, sc.max_iter, sc.contact_loss)
+                # The iteration's settings matter only to the iteration.
+                iteration = (sc.eps, sc.max_iter) if sc.coupling == "iterative" else ()
+                coupling = (sc.coupling, iteration, sc.contact_loss)
                 key = (id(system), id(road), sc.dt, sc.beta, sc.gamma, coupling, where, q0)
                 flexible.setdefault(key, []).append(((i, system, place, core), u0))
                 continue

@@ -7,9 +7,10 @@
 //! response, d0 = −φᵀq_free and v0 = −φᵀq̇_free, q₁ = q_free − K̂⁻¹Σ_c P_c φ_c, Newmark's update —
 //! run with the lanes side by side (coordinate-major, [f64; 4] per coordinate: one AVX2 register),
 //! each shared per-coordinate value (φ_c, 1/K̂, the free-response factors) read once for four runs.
-//! Per lane the arithmetic is the single road's except the order of the two dot-product sweeps
-//! (d0, v0: one running sum per lane here, eight partial sums there), so a lane's forces and
-//! deflections equal its single pass's to round-off (tested), and a lane never depends on the others.
+//! Per lane the arithmetic is the single road's except the order of the dot products' sums (d0 and
+//! v0, and the deflection at t = 0: one running sum per lane here, four or eight partial sums there),
+//! so a lane's forces and deflections equal its single pass's to round-off (tested), and a lane never
+//! depends on the others.
 
 use std::sync::Arc;
 

@@ -91,7 +91,7 @@ fn diagonal_response(
     diagonal_gram(phi, nb, inv, zeros, a1, &mut out.g, &mut out.h);
 }
 
-/// A diagonal K̂'s flexibility between the contacts whose φ are the rows of `phi` (n_c = g.len()^½):
+/// A diagonal K̂'s flexibility between the contacts whose φ are the rows of `phi` (n_c of n_b values):
 /// G = φᵀK̂⁻¹φ (`inv` = 1/K̂), H = a1·G, row-major. Four contacts a sweep (every pair of a group in
 /// one), pairs across groups one weighted product each. What the places alone fix: a lockstep
 /// block's lanes share it.
