@@ -265,6 +265,12 @@ fn dense_damping_and_off_path_contacts() {
     let nm = Newmark::average_acceleration(1e-3).unwrap();
     let b = Arc::new(basis(&fe, &[1.5], 0.005));
     assert!(matches!(b.damping, ReducedDamping::Dense(_)));
+    // Runs in lockstep need a per-coordinate damping: refused before any work, saying why.
+    let err = crate::reduced::ReducedLanes::of_validated(Arc::clone(&b))
+        .err()
+        .expect("a dense damping is refused")
+        .to_string();
+    assert!(err.contains("diagonal reduced damping"), "{err}");
     let runs = [quarter_car(1.5, -1.0, 25.0)];
     let full = run(
         &mut full_road(&fe, &nm),
