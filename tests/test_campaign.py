@@ -320,8 +320,10 @@ def test_chunks_cover_the_runs_in_order_and_shrink_towards_the_end():
         assert [r for c in chunks for r in c] == missing
         assert all(1 <= len(c) <= chunk for c in chunks)
         assert all(len(c) >= min(MIN_CHUNK, chunk) for c in chunks[:-1])
+        if chunk >= MIN_CHUNK:  # whole lockstep batches but the last
+            assert all(len(c) % MIN_CHUNK == 0 for c in chunks[:-1])
     sizes = [len(c) for c in _chunks(list(range(600)), 50, 2)]
-    assert sizes[0] == 50 and sizes[-1] < 2 * MIN_CHUNK  # the last chunks are small: no long tail
+    assert sizes[0] == 48 and sizes[-1] < 2 * MIN_CHUNK  # the last chunks are small: no long tail
     assert sizes == sorted(sizes[:-1], reverse=True) + sizes[-1:]
 
 

@@ -56,12 +56,18 @@ def _chunks(missing: list[int], chunk: int, workers: int) -> list[list[int]]:
     """Consecutive runs in chunks of at most ``chunk`` runs, each at most half of a worker's share
     of the runs still to plan, and no smaller than :data:`MIN_CHUNK`: chunks shrink towards the end of
     the campaign, so that the workers finish together (the last chunks of 50 paper runs left one worker
-    idle ~0.3 s of a 5 s campaign, 2026-12-25). A chunk's size does not change its rows."""
+    idle ~0.3 s of a 5 s campaign, 2026-12-25). Sizes are whole lockstep batches (multiples of
+    :data:`MIN_CHUNK` when ``chunk`` allows, all but the last chunk): a chunk of 25 ran its last run
+    alone in a block of the core's lanes, idle lanes costing as much as busy ones. A chunk's size
+    does not change its rows."""
+    whole = MIN_CHUNK if chunk >= MIN_CHUNK else 1
+    cap = chunk // whole * whole
     out = []
     i = 0
     while i < len(missing):
         left = len(missing) - i
-        size = max(min(MIN_CHUNK, chunk), min(chunk, math.ceil(left / (2 * workers))))
+        share = math.ceil(math.ceil(left / (2 * workers)) / whole) * whole
+        size = max(min(MIN_CHUNK, chunk), min(cap, share))
         if left - size < min(MIN_CHUNK, chunk) and left <= chunk:  # no runt: the last takes the rest
             size = left
         out.append(missing[i : i + size])
