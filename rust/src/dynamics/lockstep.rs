@@ -10,8 +10,8 @@
 //! a step is the general loop's ([`pass`](super::pass)), run by run: the vehicle's free response, the
 //! contact solve (monolithic or iterative, loss of contact), Newmark's update, the divergence check,
 //! the records. A run's arithmetic never mixes with another's, so its answer does not depend on which
-//! block or lane it ran in; it equals its own single pass up to the order of the road's sums (a few
-//! ulps, see the road).
+//! block or lane it ran in; it equals its own single pass to round-off, the road's sums being taken
+//! in another order (~1e-13 relative in the forces; see the road).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
