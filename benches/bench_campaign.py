@@ -179,7 +179,7 @@ def campaign_reduced_runs_per_s(quick: bool) -> dict:
         "min": s["min"],
         "max": s["max"],
         "runs": runs,
-        "note": "a new roughness per run only: the runs step four at a time in lockstep on copies of the "
+        "note": "a new roughness per run only: the runs step eight at a time in lockstep on copies of the "
         "reduced road (hbr._core.simulate_lockstep)",
     }
 

@@ -478,7 +478,7 @@ def test_a_worker_reads_the_reduced_road_once_and_rows_equal_simulate(monkeypatc
     assert direct.info["reduced_road"]["source"] == "cache"
     # Runs at different speeds do not share their tyres' places: each is simulate's own pass.
     assert table.column("a_w_paper_m_s2").to_pylist()[6] == direct.metrics()["front"]["a_w_paper_m_s2"]
-    # Runs that differ only in their roughness step in lockstep on copies of the road (four a block):
+    # Runs that differ only in their roughness step in lockstep on copies of the road (eight a block):
     # simulate's values to round-off, the same bits whatever runs share the chunk.
     rough = Campaign(base, vary={"road_class": Choice(["B", "C"])}, runs=5, seed=3)
     together, alone = run_chunk(rough, [0, 1, 2, 3, 4]), run_chunk(rough, [4])

@@ -202,7 +202,7 @@ def test_a_basis_with_a_non_finite_value_is_refused_before_the_pass():
 
 
 def test_batch_metrics_on_the_reduced_road_equal_simulate_to_round_off():
-    """Runs on one reduced road step in lockstep on copies of it (``_core.simulate_lockstep``, four runs a
+    """Runs on one reduced road step in lockstep on copies of it (``_core.simulate_lockstep``, eight runs a
     block): every passenger metric equals ``simulate(...).metrics()`` to round-off (the road's dot
     products summed in another order), alone or in company, with loss of contact and iterative; a run
     that fails is the error ``simulate`` raises; runs that do not share their places are refused."""

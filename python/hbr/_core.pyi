@@ -166,7 +166,7 @@ def simulate_lockstep(
 ) -> list[dict[str, object] | Exception]:
     """Many passes of one vehicle, each on its own copy of the reduced road ``road_data`` (the dict of
     :func:`simulate_pass` with road="reduced"; its "q0" every run's initial road state), in lockstep
-    blocks of 4 (GIL released; Ctrl-C cancels). Every run shares "x0", "y0", "speed" and "n_steps".
+    blocks of 8 (GIL released; Ctrl-C cancels). Every run shares "x0", "y0", "speed" and "n_steps".
     Per run its histories (as :func:`simulate_pass` gives a vehicle) or the exception its pass raised —
     each its own ``simulate_pass`` on the reduced road to round-off, whatever its block or ``threads``."""
 

@@ -6,7 +6,7 @@ through :func:`hbr.simulation.batch_metrics`, :data:`BATCH` at a time: the core 
 keeping only their accelerations, the passengers' signals are formed from them as ``simulate`` forms
 them, and each run's metrics are ``simulate(...).metrics()``'s bit for bit. The bus's reduced-road runs
 of a campaign that varies only what :data:`LOCKSTEP_VARY` names (the roughness, the contact solve: the
-tyres are at the same places in every run) go the same way on copies of the worker's reduced road, four
+tyres are at the same places in every run) go the same way on copies of the worker's reduced road, eight
 runs a lockstep block of the core (``hbr._core.simulate_lockstep``); their metrics equal ``simulate``'s
 to round-off (~1e-11 relative). Which way a run goes depends on the spec alone, so its rows never
 depend on which runs shared its chunk. The other runs, and a run the batch reports failed (so that its
@@ -36,13 +36,13 @@ from hbr.campaign.spec import Campaign
 __all__ = ["run_chunk", "write_chunk", "ChunkDone", "run_rows", "worker_road", "ROAD_FIELDS", "BATCH"]
 
 #: Runs stepped together: one lockstep block of the core on the rigid road (hbr._core.simulate_batch's 8
-#: lanes, keeping their accelerations: ~1.2 MB a run of the paper's pass), two on the reduced road
-#: (hbr._core.simulate_lockstep's 4 lanes).
+#: lanes, keeping their accelerations: ~1.2 MB a run of the paper's pass), one on the reduced road
+#: (hbr._core.simulate_lockstep's 8 lanes).
 BATCH = 8
 
 #: Scenario fields a campaign may vary while its reduced-road runs still step in lockstep: the ones that
 #: change the roughness or the contact solve, never where the tyres are (a lockstep block shares its
-#: tyres' places; a run alone in a block costs the block, ~2.3 single passes on the default mesh).
+#: tyres' places; a run alone in a block costs the block, ~4 single passes on the default mesh).
 LOCKSTEP_VARY = frozenset(
     {
         "road_class",

@@ -72,7 +72,7 @@ def batch_metrics(
     given reduced road (:func:`hbr.road_models.reduced_road`, Rayleigh damping) that share their system,
     road, dt, beta, gamma, coupling, start, speed and number of steps step in lockstep on copies of it
     (``hbr._core.simulate_lockstep``: the tyres' footprint loads and the road's flexibility formed once a
-    step for four runs, the road's sweeps with the runs along the SIMD lanes); their metrics equal
+    step for eight runs, the road's sweeps with the runs along the SIMD lanes); their metrics equal
     ``simulate``'s to round-off (the road's dot products are summed in another order: ~1e-13 relative
     in the contact forces), whatever the other runs of the call, and always go this way, alone or not,
     so a run's values do not depend on its company.

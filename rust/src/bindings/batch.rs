@@ -81,7 +81,7 @@ fn parse_runs<'a>(
 ///
 /// Many passes of one vehicle, each on its own copy of the reduced road `road_data` (the dict of
 /// `simulate_pass(road="reduced")`, its "q0" every run's initial road state), stepped in lockstep
-/// blocks of four (what depends on the tyres' places formed once a step for the block). Every run
+/// blocks of eight (what depends on the tyres' places formed once a step for the block). Every run
 /// must share "x0", "y0", "speed" and "n_steps" (`profiles`, `runs` as `simulate_batch`'s). Returns,
 /// per run, its histories (the dict `simulate_pass` gives a vehicle) or the exception its pass
 /// raised; each equals the run's own `simulate_pass` on the reduced road to round-off (the road's

@@ -29,8 +29,9 @@ use crate::dynamics::vehicle::VehicleModel;
 use crate::error::{HbrError, Result};
 use crate::memory::Budget;
 
-/// Runs a lockstep road steps together (one AVX2 register of f64).
-pub const ROAD_LANES: usize = 4;
+/// Runs a lockstep road steps together (two AVX2 registers of f64: eight lanes measured 7 % more campaign
+/// runs a second than four, 2026-12-25).
+pub const ROAD_LANES: usize = 8;
 
 /// One value per lane.
 pub type Lanes = [f64; ROAD_LANES];

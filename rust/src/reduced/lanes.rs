@@ -5,8 +5,8 @@
 //! The contacts' φ_c (interpolated along their tracks) and G = φᵀK̂⁻¹φ depend on the places alone:
 //! formed once per step for all lanes, by the single road's own code. The state's sweeps — free
 //! response, d0 = −φᵀq_free and v0 = −φᵀq̇_free, q₁ = q_free − K̂⁻¹Σ_c P_c φ_c, Newmark's update —
-//! run with the lanes side by side (coordinate-major, [f64; 4] per coordinate: one AVX2 register),
-//! each shared per-coordinate value (φ_c, 1/K̂, the free-response factors) read once for four runs.
+//! run with the lanes side by side (coordinate-major, [f64; 8] per coordinate: two AVX2 registers),
+//! each shared per-coordinate value (φ_c, 1/K̂, the free-response factors) read once for eight runs.
 //! Per lane the arithmetic is the single road's except the order of the dot products' sums (d0 and
 //! v0, and the deflection at t = 0: one running sum per lane here, four or eight partial sums there),
 //! so a lane's forces and deflections equal its single pass's to round-off (tested), and a lane never
@@ -164,7 +164,7 @@ impl LaneRoad for ReducedLanes {
     }
 }
 
-/// The step's bodies compiled for AVX2 (one register holds the four lanes); no FMA contraction, so
+/// The step's bodies compiled for AVX2 (two registers hold the eight lanes); no FMA contraction, so
 /// bit-identical to the baseline path.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]

@@ -586,8 +586,8 @@ fn profile_phased(amp: f64, phase: f64, len: usize) -> RoughnessProfile {
     RoughnessProfile::new(-8.0, dx, vec![z]).unwrap()
 }
 
-/// Runs in lockstep on copies of the reduced road (`ReducedLanes`, four lanes a block) against each
-/// run's own single pass on `ReducedRoad`: six runs (a full block and one with two idle lanes), a
+/// Runs in lockstep on copies of the reduced road (`ReducedLanes`, eight lanes a block) against each
+/// run's own single pass on `ReducedRoad`: ten runs (a full block and one with six idle lanes), a
 /// vehicle of one contact and one of five (two groups of four), monolithic, with loss of contact and
 /// iterative: every history equal to round-off (the lanes sum the road's dot products in another
 /// order); threads change no bit; a run that leaves its profile fails alone, as its single pass does.
@@ -617,7 +617,7 @@ fn lockstep_lanes_equal_single_passes() {
         let model = train(cars);
         let amp = if loss { 15.0 } else { 1.0 };
         // Run 2's profile ends before the pass does.
-        let profs: Vec<RoughnessProfile> = (0..6)
+        let profs: Vec<RoughnessProfile> = (0..10)
             .map(|i| {
                 profile_phased(
                     amp * (0.6 + 0.15 * i as f64),
