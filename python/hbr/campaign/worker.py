@@ -211,6 +211,7 @@ def _batched_rows(campaign: Campaign, runs: list[int]) -> dict[int, list[dict[st
     if campaign.traffic is not None or campaign.keep_histories:
         return {}
     plans, roads = [], []
+    lockstep = set(campaign.vary) <= LOCKSTEP_VARY  # the spec's tyres are where every run's are
     for run in runs:
         try:
             plan = campaign.plan(run)
@@ -219,7 +220,7 @@ def _batched_rows(campaign: Campaign, runs: list[int]) -> dict[int, list[dict[st
                 continue
             if sc.road_model == "rigid" and not sc.contact_loss:
                 road = None
-            elif sc.road_model == "reduced" and set(campaign.vary) <= LOCKSTEP_VARY:
+            elif sc.road_model == "reduced" and lockstep:
                 road = worker_road(sc, [bus_system(sc)])
             else:
                 continue

@@ -184,32 +184,16 @@ def _lockstep(
         groups.setdefault((id(system), sc.dt, sc.beta, sc.gamma), []).append((i, system, place, core))
     for members in groups.values():
         sc0, core0 = scenarios[members[0][0]], members[0][3]
-        profiles, runs = [], []
-        for _, _, place, core in members:
-            prof = place.profile
-            runs.append({k: core[k] for k in ("x0", "y0", "speed", "q0", "v0")})
-            runs[-1].update(n_steps=place.n_steps, profile=len(profiles))
-            profiles.append((float(prof.x[0]), float(prof.dx), np.ascontiguousarray(prof.z, dtype=float)))
+        profiles, runs = _core_runs(members)
         got = _core.simulate_batch(
             core0, profiles, runs, sc0.dt, sc0.beta, sc0.gamma, threads=threads, record=record
         )
-        done = []
-        for member, res in zip(members, got, strict=True):
-            if isinstance(res, Exception):
-                out[member[0]] = res
-            else:
-                done.append((member, res))
-        for (member, _), value in zip(done, finish(done), strict=True):
-            out[member[0]] = value
-    for members in flexible.values():
-        (i0, _, _, core0), u0 = members[0]
+        _settle(members, got, lambda member, exc: exc, finish, out)
+    for pairs in flexible.values():
+        members = [member for member, _ in pairs]
+        (i0, _, _, core0), u0 = pairs[0]
         sc0, road = scenarios[i0], roads[i0]
-        profiles, runs = [], []
-        for (_, _, place, core), _ in members:
-            prof = place.profile
-            runs.append({k: core[k] for k in ("x0", "y0", "speed", "q0", "v0")})
-            runs[-1].update(n_steps=place.n_steps, profile=len(profiles))
-            profiles.append((float(prof.x[0]), float(prof.dx), np.ascontiguousarray(prof.z, dtype=float)))
+        profiles, runs = _core_runs(members)
         try:
             got = _core.simulate_lockstep(
                 core0,
@@ -227,15 +211,44 @@ def _lockstep(
             )
         except Exception as exc:  # refused as a whole (the road, memory): each run alone says why
             got = [exc] * len(members)
-        done = []
-        for (member, _), res in zip(members, got, strict=True):
-            if isinstance(res, Exception):  # the run alone says what failed, in simulate's words
-                out[member[0]] = _attempt(alone_on, scenarios[member[0]], member[1], road)
-            else:
-                done.append((member, res))
-        for (member, _), value in zip(done, finish(done), strict=True):
-            out[member[0]] = value
+
+        def again(member: _Member, _exc: Exception, road=road) -> object:
+            # The run alone says what failed, in simulate's words.
+            return _attempt(alone_on, scenarios[member[0]], member[1], road)
+
+        _settle(members, got, again, finish, out)
     return out
+
+
+def _core_runs(members: list[_Member]) -> tuple[list, list]:
+    """The core's (profiles, runs) of a lockstep group: each member's roughness profile (x0 m, dx m,
+    elevations m) and its start, speed, initial state and steps."""
+    profiles, runs = [], []
+    for _, _, place, core in members:
+        prof = place.profile
+        runs.append({k: core[k] for k in ("x0", "y0", "speed", "q0", "v0")})
+        runs[-1].update(n_steps=place.n_steps, profile=len(profiles))
+        profiles.append((float(prof.x[0]), float(prof.dx), np.ascontiguousarray(prof.z, dtype=float)))
+    return profiles, runs
+
+
+def _settle(
+    members: list[_Member],
+    got: list,
+    on_error: Callable[[_Member, Exception], object],
+    finish: Callable[[list[tuple[_Member, dict]]], list],
+    out: list,
+) -> None:
+    """Each member's entry of ``out`` from the core's answer ``got``: ``finish`` of the runs it
+    completed (together, in order), ``on_error(member, exception)`` of the others."""
+    done = []
+    for member, res in zip(members, got, strict=True):
+        if isinstance(res, Exception):
+            out[member[0]] = on_error(member, res)
+        else:
+            done.append((member, res))
+    for (member, _), value in zip(done, finish(done), strict=True):
+        out[member[0]] = value
 
 
 def _reduced_lockstep_ok(sc: Scenario, road) -> bool:

@@ -300,22 +300,21 @@ fn basis_for_pass(d: &Bound<'_, PyDict>) -> PyResult<Arc<ReducedBasis>> {
 /// The reduced road of a pass from its dict: the basis arrays plus optional "record" (basis rows kept
 /// over time) and "q0" (initial coordinates: the static preload).
 pub(crate) fn reduced_road(d: &Bound<'_, PyDict>) -> PyResult<ReducedRoad> {
-    let basis = basis_for_pass(d)?;
+    let (basis, q0) = reduced_lanes_parts(d)?;
     let record: Vec<usize> = match d.get_item("record")? {
         Some(r) => r.extract()?,
         None => Vec::new(),
     };
     // `basis_of` validated the basis when it converted it (a memoised one cannot have changed since).
     let mut road = ReducedRoad::of_validated(basis, record).map_err(super::to_py)?;
-    if let Some(q0) = d.get_item("q0")? {
-        let q0 = q0.extract::<PyReadonlyArray1<f64>>()?.as_array().to_vec();
+    if let Some(q0) = q0 {
         road.set_initial_coordinates(q0).map_err(super::to_py)?;
     }
     Ok(road)
 }
 
-/// The basis and the optional initial coordinates ("q0") of a lockstep batch's road dict (the same
-/// dict as a pass's; "record" is not used: lockstep runs keep no pavement points).
+/// The basis and the optional initial coordinates ("q0") of a reduced road's dict: a pass's road
+/// ([`reduced_road`]) and a lockstep batch's (which keeps no pavement points: "record" is not used).
 pub(crate) fn reduced_lanes_parts(
     d: &Bound<'_, PyDict>,
 ) -> PyResult<(Arc<ReducedBasis>, Option<Vec<f64>>)> {

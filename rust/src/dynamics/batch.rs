@@ -132,21 +132,9 @@ pub fn simulate_batch(
     }
     let values_per_sample = match (opts.record, opts.contact_loss) {
         (Record::Accelerations, false) => model.n,
-        _ => 3 * model.n + 4 * model.contacts.len() + 1,
+        _ => VehicleOutput::values_per_sample(model.n, model.contacts.len()) + 1,
     };
-    let bytes = runs.iter().fold(0usize, |acc, r| {
-        acc.saturating_add(
-            r.n_steps
-                .saturating_add(1)
-                .saturating_mul(values_per_sample)
-                .saturating_mul(8),
-        )
-    });
-    Budget::available().check(
-        &format!("the time histories of a batch of {} runs", runs.len()),
-        bytes,
-        "run the batch in smaller parts, or use a larger dt or a shorter distance",
-    )?;
+    check_history_memory(runs, values_per_sample)?;
     let pass_opts = |r: &BatchRun| PassOptions {
         n_steps: r.n_steps,
         divergence_limit: opts.divergence_limit,
@@ -190,6 +178,24 @@ pub fn simulate_batch(
     };
     check_cancelled(opts.cancel.as_deref())?;
     Ok(out)
+}
+
+/// The time histories of `runs` (`values_per_sample` f64 a sample, n_steps + 1 samples a run) refused
+/// before allocating when they could not fit in the memory available.
+pub(super) fn check_history_memory(runs: &[BatchRun], values_per_sample: usize) -> Result<()> {
+    let bytes = runs.iter().fold(0usize, |acc, r| {
+        acc.saturating_add(
+            r.n_steps
+                .saturating_add(1)
+                .saturating_mul(values_per_sample)
+                .saturating_mul(8),
+        )
+    });
+    Budget::available().check(
+        &format!("the time histories of a batch of {} runs", runs.len()),
+        bytes,
+        "run the batch in smaller parts, or use a larger dt or a shorter distance",
+    )
 }
 
 /// A batch whose `cancel` flag was set ends with this error (its runs unfinished).

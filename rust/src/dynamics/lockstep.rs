@@ -16,7 +16,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::dynamics::batch::{check_cancelled, BatchRun};
+use crate::dynamics::batch::{check_cancelled, check_history_memory, BatchRun};
 use crate::dynamics::contact::ContactSystem;
 use crate::dynamics::newmark::{advance, velocity, Newmark};
 use crate::dynamics::output::VehicleOutput;
@@ -27,7 +27,6 @@ use crate::dynamics::pass::{
 use crate::dynamics::road::{ContactPlace, RoadResponse, Step};
 use crate::dynamics::vehicle::VehicleModel;
 use crate::error::{HbrError, Result};
-use crate::memory::Budget;
 
 /// Runs a lockstep road steps together (two AVX2 registers of f64: eight lanes measured 7 % more campaign
 /// runs a second than four, 2026-12-25).
@@ -128,19 +127,9 @@ pub fn simulate_lockstep<R: LaneRoad>(
             ));
         }
     }
-    let values_per_sample = 3 * model.n + 4 * model.contacts.len() + 1;
-    let bytes = runs.len().saturating_mul(
-        first
-            .n_steps
-            .saturating_add(1)
-            .saturating_mul(values_per_sample)
-            .saturating_mul(8),
-    );
-    Budget::available().check(
-        &format!("the time histories of a batch of {} runs", runs.len()),
-        bytes,
-        "run the batch in smaller parts, or use a larger dt or a shorter distance",
-    )?;
+    // Every history of VehicleOutput, and the iteration count per step, as the general loop keeps them.
+    let per_sample = VehicleOutput::values_per_sample(model.n, model.contacts.len()) + 1;
+    check_history_memory(runs, per_sample)?;
     let blocks: Vec<&[BatchRun]> = runs.chunks(ROAD_LANES).collect();
     let per_thread = blocks.len().div_ceil(opts.threads).max(1);
     let results: Vec<Result<Vec<Result<VehicleOutput>>>> = std::thread::scope(|scope| {

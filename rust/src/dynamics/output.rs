@@ -35,10 +35,15 @@ pub struct HistoriesMut<'a> {
 }
 
 impl VehicleOutput {
+    /// Values one sample of a vehicle's histories holds: q, q̇, q̈ per DOF and four per contact.
+    pub fn values_per_sample(n_dof: usize, n_contacts: usize) -> usize {
+        3 * n_dof + 4 * n_contacts
+    }
+
     /// Histories of unspecified contents ([`Buffer::for_overwrite`]), for a pass that writes
     /// every value of every history (a large buffer dropped earlier is reused without zeroing).
     pub fn for_overwrite(n_dof: usize, n_contacts: usize, n_samples: usize) -> Self {
-        let len = n_samples * (3 * n_dof + 4 * n_contacts);
+        let len = n_samples * Self::values_per_sample(n_dof, n_contacts);
         VehicleOutput {
             n_dof,
             n_contacts,

@@ -197,7 +197,7 @@ pub(super) fn new_lives(
     // The histories are sized by the user's dt and distance: refuse them before allocating.
     let values_per_sample: usize = runs
         .iter()
-        .map(|r| 3 * r.model.n + 4 * r.model.contacts.len())
+        .map(|r| VehicleOutput::values_per_sample(r.model.n, r.model.contacts.len()))
         .sum::<usize>()
         + 1; // the iteration count per step
     Budget::available().check(

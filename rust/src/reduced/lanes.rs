@@ -20,7 +20,9 @@ use crate::dynamics::road::{check_initial_state, ContactPlace, Step};
 use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
-use crate::reduced::road::{check_wheel_paths, diagonal_factors, diagonal_gram, four_rows};
+use crate::reduced::road::{
+    check_wheel_paths, contact_phis, diagonal_factors, diagonal_gram, four_rows,
+};
 use crate::reduced::track::Track;
 
 /// One value per lane from `f(lane)`.
@@ -248,7 +250,6 @@ impl ReducedLanes {
         places: &[ContactPlace],
         out: &mut LaneResponse,
     ) -> Result<()> {
-        let (step, t) = (at.index, at.time);
         let nb = self.q.len();
         let nc = places.len();
         let ReducedLanes {
@@ -269,17 +270,7 @@ impl ReducedLanes {
                 format!("{nc} contacts in a pass started with {}", tracks.len()),
             ));
         }
-        for (c, p) in places.iter().enumerate() {
-            tracks[c]
-                .phi(
-                    basis,
-                    p.x,
-                    p.y,
-                    &p.footprint,
-                    &mut phi[c * nb..(c + 1) * nb],
-                )
-                .map_err(|msg| p.off_road(step, t, msg))?;
-        }
+        contact_phis(basis, tracks, places, at, phi)?;
         diagonal_gram(phi, nb, &f[0], zeros, consts[1], &mut out.g, &mut out.h);
         Ok(())
     }

@@ -154,6 +154,24 @@ pub(super) fn diagonal_factors(omega2: &[f64], c: &[f64], a: &[f64; 8]) -> [Vec<
     ]
 }
 
+/// φ_c of every contact of `places` (step `at`) from its track, into the rows of `phi` (n_c × n_b);
+/// a footprint off the road is the contact's error at that step.
+pub(super) fn contact_phis(
+    basis: &ReducedBasis,
+    tracks: &mut [Track],
+    places: &[ContactPlace],
+    at: Step,
+    phi: &mut [f64],
+) -> Result<()> {
+    let nb = basis.n_basis();
+    for ((track, p), phi_c) in tracks.iter_mut().zip(places).zip(phi.chunks_exact_mut(nb)) {
+        track
+            .phi(basis, p.x, p.y, &p.footprint, phi_c)
+            .map_err(|msg| p.off_road(at.index, at.time, msg))?;
+    }
+    Ok(())
+}
+
 /// Every contact of `places` on a wheel path the basis was built for, else an error naming it.
 pub(super) fn check_wheel_paths(basis: &ReducedBasis, places: &[ContactPlace]) -> Result<()> {
     for p in places {
@@ -391,8 +409,7 @@ impl ReducedRoad {
         places: &[ContactPlace],
         out: &mut RoadResponse,
     ) -> Result<()> {
-        let (step, t) = (at.index, at.time);
-        self.step = step;
+        self.step = at.index;
         let a = self.consts;
         let nb = self.q.len();
         let nc = places.len();
@@ -420,14 +437,11 @@ impl ReducedRoad {
                 format!("{nc} contacts in a pass started with {}", tracks.len()),
             ));
         }
-        for (c, p) in places.iter().enumerate() {
-            let phi_c = &mut phi[c * nb..(c + 1) * nb];
-            tracks[c]
-                .phi(basis, p.x, p.y, &p.footprint, phi_c)
-                .map_err(|msg| p.off_road(step, t, msg))?;
-            // K̂⁻¹φ_c is kept only when K̂⁻¹ is dense; a diagonal one is applied inside the sweeps.
-            if let Effective::Dense { inv, .. } = eff {
-                dense_times(inv, phi_c, &mut kphi[c * nb..(c + 1) * nb]);
+        contact_phis(basis, tracks, places, at, phi)?;
+        // K̂⁻¹φ_c is kept only when K̂⁻¹ is dense; a diagonal one is applied inside the sweeps.
+        if let Effective::Dense { inv, .. } = eff {
+            for (phi_c, kphi_c) in phi.chunks_exact(nb).zip(kphi.chunks_exact_mut(nb)) {
+                dense_times(inv, phi_c, kphi_c);
             }
         }
         // Free response (M = I in these coordinates) and its Newmark velocity. (Slices of length
