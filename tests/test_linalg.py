@@ -187,3 +187,33 @@ def test_a_canonical_input_is_used_unchanged_and_any_other_is_canonicalised():
         y = linalg.cholesky(M, node_xyz=xyz).solve(b)
         np.testing.assert_allclose(y, x, rtol=1e-9, atol=1e-12 * np.abs(x).max())
     assert rel_res(A, x, b) < 1e-10
+
+
+def test_the_core_reads_int32_and_int64_indices_alike_and_refuses_negative_ones():
+    A, xyz = grid(5, 4, 3, seed=4)
+    n = A.shape[0]
+    assert A.indices.dtype == np.int32  # scipy's own below 2**31 entries: passed as it is
+    sym = linalg.analyse(A, node_xyz=xyz)
+    perm = sym.perm
+    b = np.random.default_rng(2).standard_normal(n)
+    solutions = []
+    for dtype in (np.int32, np.int64):
+        ip, ix = A.indptr.astype(dtype), A.indices.astype(dtype)
+        s = _core.analyse(ip, ix, n, "custom", perm.astype(dtype))
+        f = _core.factorize(s, ip, ix, A.data)
+        assert s.nnz_l == sym.nnz_l and f.residual < 1e-12
+        solutions.append(f.solve_vec(b))
+    # The same factor bit for bit, whatever the index type.
+    np.testing.assert_array_equal(solutions[0], solutions[1])
+    # Non-contiguous index arrays (a strided view) are read as well.
+    ix2 = np.repeat(A.indices.astype(np.int64), 2)[::2]
+    assert not ix2.flags.c_contiguous
+    f = _core.factorize(sym._core, A.indptr, ix2, A.data)
+    np.testing.assert_array_equal(f.solve_vec(b), solutions[0])
+    # A negative index is refused with its array, position and value named.
+    bad = A.indices.copy()
+    bad[7] = -3
+    with pytest.raises(ValueError, match=r"indices.*entry 7 is -3; indices must be non-negative"):
+        _core.factorize(sym._core, A.indptr, bad, A.data)
+    with pytest.raises(ValueError, match=r"indices.*entry 7 is -3"):
+        _core.analyse(A.indptr, bad, n, "amd")

@@ -194,7 +194,10 @@ def footprint_weights(
 
 # --- sparse (rust/src/bindings/sparse.rs) -------------------------------------------------------------
 
-def nested_dissection(node_xyz: NDArray[np.float64], dof_node: NDArray[np.int64]) -> NDArray[np.int64]:
+#: An index array the core reads as it is: scipy's int32 CSC indices or int64.
+Index = NDArray[np.int32] | NDArray[np.int64]
+
+def nested_dissection(node_xyz: NDArray[np.float64], dof_node: Index) -> NDArray[np.int64]:
     """Geometric nested-dissection permutation of the DOFs (perm[new] = old)."""
 
 class SparseSymbolic:
@@ -217,25 +220,23 @@ class CholeskyFactor:
     factor_s: float
     numeric_path: str
     symbolic: SparseSymbolic
-    def refactor(
-        self, indptr: NDArray[np.int64], indices: NDArray[np.int64], data: NDArray[np.float64]
-    ) -> None: ...
+    def refactor(self, indptr: Index, indices: Index, data: NDArray[np.float64]) -> None: ...
     def solve_vec(self, b: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def solve_mat(self, b: NDArray[np.float64]) -> NDArray[np.float64]: ...
 
 def analyse(
-    indptr: NDArray[np.int64],
-    indices: NDArray[np.int64],
+    indptr: Index,
+    indices: Index,
     n: int,
     ordering: str,
-    perm: NDArray[np.int64] | None = None,
+    perm: Index | None = None,
     parallel: bool = True,
     memory_limit: int | None = None,
 ) -> SparseSymbolic:
     """Symbolic analysis; ordering 'amd' | 'natural' | 'nd' | 'custom' (the last two with perm)."""
 
 def factorize(
-    symbolic: SparseSymbolic, indptr: NDArray[np.int64], indices: NDArray[np.int64], data: NDArray[np.float64]
+    symbolic: SparseSymbolic, indptr: Index, indices: Index, data: NDArray[np.float64]
 ) -> CholeskyFactor:
     """Numeric factorisation with residual self-check (FactorizationError when not SPD)."""
 

@@ -76,11 +76,12 @@ def _canonical(A: object, name: str = "A") -> sp.csc_matrix:
 
 
 def _arrays(A: sp.csc_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return (
-        np.ascontiguousarray(A.indptr, dtype=np.int64),
-        np.ascontiguousarray(A.indices, dtype=np.int64),
-        np.ascontiguousarray(A.data, dtype=np.float64),
-    )
+    """A's CSC arrays for the core: scipy's int32 or int64 indices as they are (the core reads both)."""
+
+    def index(a: np.ndarray) -> np.ndarray:
+        return a if a.dtype in (np.int32, np.int64) else a.astype(np.int64)
+
+    return index(A.indptr), index(A.indices), np.ascontiguousarray(A.data, dtype=np.float64)
 
 
 def _ordering(

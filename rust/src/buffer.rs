@@ -97,6 +97,39 @@ impl Buffer {
     }
 }
 
+/// `len` indices (usize) in a [`Buffer`]'s memory: large index arrays get its huge pages and its pool
+/// of dropped buffers (a copy of a large CSC pattern is otherwise mostly page faults).
+pub struct IndexBuffer {
+    buf: Buffer,
+    len: usize,
+}
+
+impl IndexBuffer {
+    /// `len` indices of unspecified contents, for a caller that writes every one before reading any
+    /// ([`Buffer::for_overwrite`]).
+    pub fn for_overwrite(len: usize) -> Self {
+        let slots = (len * std::mem::size_of::<usize>()).div_ceil(std::mem::size_of::<f64>());
+        IndexBuffer {
+            buf: Buffer::for_overwrite(slots),
+            len,
+        }
+    }
+
+    pub fn as_slice(&self) -> &[usize] {
+        let data = self.buf.as_slice();
+        // SAFETY: the buffer's len·size_of::<usize>() bytes or more are initialised, aligned for f64
+        // (8 bytes, at least usize's alignment) and borrowed with self; every bit pattern is a usize.
+        unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<usize>(), self.len) }
+    }
+
+    pub fn as_mut_slice(&mut self) -> &mut [usize] {
+        let data = self.buf.as_mut_slice();
+        // SAFETY: as in `as_slice`, borrowed mutably with self; every usize written is a valid f64
+        // bit pattern for the buffer's own use (it only ever holds plain values).
+        unsafe { std::slice::from_raw_parts_mut(data.as_mut_ptr().cast::<usize>(), self.len) }
+    }
+}
+
 impl std::fmt::Debug for Buffer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
@@ -254,6 +287,23 @@ mod tests {
                 b.is_mapped(),
                 cfg!(target_os = "linux") && len * 8 >= HUGE_THRESHOLD
             );
+        }
+    }
+
+    /// An index buffer holds what is written to it, small (heap) or large (mapped).
+    #[test]
+    fn index_buffers_hold_their_indices() {
+        for len in [0usize, 5, 1_000_000] {
+            let mut b = IndexBuffer::for_overwrite(len);
+            for (i, v) in b.as_mut_slice().iter_mut().enumerate() {
+                *v = usize::MAX - 3 * i;
+            }
+            assert_eq!(b.as_slice().len(), len);
+            assert!(b
+                .as_slice()
+                .iter()
+                .enumerate()
+                .all(|(i, &v)| v == usize::MAX - 3 * i));
         }
     }
 

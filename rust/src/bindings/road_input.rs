@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::csc::csc_matrix;
+use super::csc::{csc_matrix, IndexArray};
 use super::fe::PyFeModel;
 use super::sparse::settings;
 use super::vehicle_input::{item, vec1};
@@ -16,11 +16,8 @@ use crate::dynamics::{LinearRoad, Newmark, Snapshots, Surface};
 use crate::sparse::Ordering;
 
 fn csc(d: &Bound<'_, PyDict>, key: &str, n: usize) -> PyResult<SparseColMat<usize, f64>> {
-    let (indptr, indices, data): (
-        PyReadonlyArray1<i64>,
-        PyReadonlyArray1<i64>,
-        PyReadonlyArray1<f64>,
-    ) = item(d, key, "road_data")?.extract()?;
+    let (indptr, indices, data): (IndexArray, IndexArray, PyReadonlyArray1<f64>) =
+        item(d, key, "road_data")?.extract()?;
     csc_matrix(&format!("road_data.{key}"), n, &indptr, &indices, &data).map_err(super::to_py)
 }
 

@@ -12,8 +12,9 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use super::csc::{check_csc, to_usize, CscArrays};
+use super::csc::{check_csc, to_usize, CscArrays, IndexArray};
 use super::to_py;
+use crate::buffer::IndexBuffer;
 use crate::error::HbrError;
 use crate::sparse::cholesky::{Factor, SparseCholesky, Symbolic};
 use crate::sparse::ordering::{geometric_nested_dissection_checked, Ordering};
@@ -30,7 +31,7 @@ pub(crate) fn settings(parallel: bool, memory_limit: Option<usize>) -> SparseCho
 fn nested_dissection<'py>(
     py: Python<'py>,
     node_xyz: PyReadonlyArray2<'py, f64>,
-    dof_node: PyReadonlyArray1<'py, i64>,
+    dof_node: IndexArray<'py>,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let shape = node_xyz.shape();
     if shape[1] != 3 {
@@ -128,17 +129,21 @@ impl SparseSymbolic {
 #[allow(clippy::too_many_arguments)]
 fn analyse<'py>(
     py: Python<'py>,
-    indptr: PyReadonlyArray1<'py, i64>,
-    indices: PyReadonlyArray1<'py, i64>,
+    indptr: IndexArray<'py>,
+    indices: IndexArray<'py>,
     n: usize,
     ordering: &str,
-    perm: Option<PyReadonlyArray1<'py, i64>>,
+    perm: Option<IndexArray<'py>>,
     parallel: bool,
     memory_limit: Option<usize>,
 ) -> PyResult<SparseSymbolic> {
     let ip = to_usize("indptr", &indptr).map_err(to_py)?;
-    let ix = to_usize("indices", &indices).map_err(to_py)?;
-    check_csc(n, &ip, &ix).map_err(to_py)?;
+    let mut ix = IndexBuffer::for_overwrite(indices.len());
+    indices
+        .convert("indices", ix.as_mut_slice())
+        .map_err(to_py)?;
+    let ix = ix.as_slice();
+    check_csc(n, &ip, ix).map_err(to_py)?;
     let perm = match &perm {
         Some(p) => Some(to_usize("perm", p).map_err(to_py)?),
         None => None,
@@ -161,7 +166,7 @@ fn analyse<'py>(
     let s = settings(parallel, memory_limit);
     let inner = py
         .detach(|| {
-            let pat = SymbolicSparseColMatRef::new_checked(n, n, &ip, None, &ix);
+            let pat = SymbolicSparseColMatRef::new_checked(n, n, &ip, None, ix);
             s.analyse(pat, &ord)
         })
         .map_err(to_py)?;
@@ -179,8 +184,8 @@ struct CholeskyFactor {
 fn factorize<'py>(
     py: Python<'py>,
     symbolic: &SparseSymbolic,
-    indptr: PyReadonlyArray1<'py, i64>,
-    indices: PyReadonlyArray1<'py, i64>,
+    indptr: IndexArray<'py>,
+    indices: IndexArray<'py>,
     data: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<CholeskyFactor> {
     let sym = Arc::clone(&symbolic.inner);
@@ -199,8 +204,8 @@ impl CholeskyFactor {
     fn refactor<'py>(
         &mut self,
         py: Python<'py>,
-        indptr: PyReadonlyArray1<'py, i64>,
-        indices: PyReadonlyArray1<'py, i64>,
+        indptr: IndexArray<'py>,
+        indices: IndexArray<'py>,
         data: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<()> {
         let n = self.inner.symbolic().n();
