@@ -240,6 +240,11 @@ def factorize(
 ) -> CholeskyFactor:
     """Numeric factorisation with residual self-check (FactorizationError when not SPD)."""
 
+def symmetry_report(
+    n: int, indptr: Index, indices: Index, data: NDArray[np.float64]
+) -> tuple[float, float, int]:
+    """(max|a_ij|, max|a_ij - a_ji|, non-finite count) of a canonical n x n CSC matrix, read in place."""
+
 def grid_test_problem(
     nx: int, ny: int, nz: int, seed: int = 0, shift: float = 0.0
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:

@@ -61,12 +61,11 @@ def _canonical(A: object, name: str = "A") -> sp.csc_matrix:
     if not canonical:
         A.sum_duplicates()
         A.sort_indices()
-    if not np.all(np.isfinite(A.data)):
-        bad = int(np.count_nonzero(~np.isfinite(A.data)))
+    # One pass of the core over the arrays where they are: max|A|, max|A - A^T|, non-finite values.
+    indptr, indices, data = _arrays(A)
+    scale, asym_max, bad = _core.symmetry_report(A.shape[0], indptr, indices, data)
+    if bad:
         raise ValueError(f"{name} has {bad} non-finite stored values (NaN or inf); all values must be finite")
-    scale = float(np.max(np.abs(A.data))) if A.nnz else 0.0
-    asym = abs(A - A.T)
-    asym_max = float(asym.max()) if asym.nnz else 0.0
     if asym_max > SYMMETRY_RTOL * scale:
         raise ValueError(
             f"{name} must be symmetric: max|A - A^T| = {asym_max:.3e} exceeds {SYMMETRY_RTOL:g} * max|A| "

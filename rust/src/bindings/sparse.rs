@@ -173,6 +173,40 @@ fn analyse<'py>(
     Ok(SparseSymbolic::new(inner, s))
 }
 
+/// symmetry_report(n, indptr, indices, data) -> (max|a_ij|, max|a_ij − a_ji|, non-finite count) of a
+/// canonical n × n CSC matrix (both triangles), read where it is (the GIL held).
+#[pyfunction]
+fn symmetry_report<'py>(
+    n: usize,
+    indptr: IndexArray<'py>,
+    indices: IndexArray<'py>,
+    data: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(f64, f64, usize)> {
+    let ip = to_usize("indptr", &indptr).map_err(to_py)?;
+    let copied: Vec<f64>;
+    let values = match data.as_slice() {
+        Ok(v) => v,
+        Err(_) => {
+            copied = data.as_array().to_vec();
+            &copied
+        }
+    };
+    let r = match &indices {
+        IndexArray::I32(a) if a.as_slice().is_ok() => {
+            crate::sparse::symmetry::symmetry_report(n, &ip, a.as_slice()?, values)
+        }
+        IndexArray::I64(a) if a.as_slice().is_ok() => {
+            crate::sparse::symmetry::symmetry_report(n, &ip, a.as_slice()?, values)
+        }
+        other => {
+            let ix = to_usize("indices", other).map_err(to_py)?;
+            crate::sparse::symmetry::symmetry_report(n, &ip, &ix, values)
+        }
+    }
+    .map_err(to_py)?;
+    Ok((r.max_abs, r.max_asym, r.non_finite))
+}
+
 /// A numeric Cholesky factor.
 #[pyclass(module = "hbr._core")]
 struct CholeskyFactor {
@@ -315,6 +349,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(nested_dissection, m)?)?;
     m.add_function(wrap_pyfunction!(analyse, m)?)?;
     m.add_function(wrap_pyfunction!(factorize, m)?)?;
+    m.add_function(wrap_pyfunction!(symmetry_report, m)?)?;
     m.add_function(wrap_pyfunction!(grid_test_problem, m)?)?;
     Ok(())
 }
