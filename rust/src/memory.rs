@@ -11,6 +11,33 @@ pub fn available_bytes() -> Option<usize> {
     Some(kb * 1024)
 }
 
+/// Free memory in bytes as the kernel's `sysinfo` counts it (`freeram`; page cache not included, so
+/// at most what MemAvailable says plus the kernel's reserve), None off Linux. One system call, where
+/// reading /proc/meminfo costs 15–30 µs: a pass of a few milliseconds checks its histories this way.
+pub fn free_bytes() -> Option<usize> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: sysinfo writes the struct it is given; a zeroed one is a valid start.
+        let mut info: libc::sysinfo = unsafe { std::mem::zeroed() };
+        if unsafe { libc::sysinfo(&mut info) } == 0 {
+            return usize::try_from(info.freeram as u64)
+                .ok()?
+                .checked_mul(info.mem_unit.max(1) as usize);
+        }
+    }
+    None
+}
+
+/// Err([`HbrError::Memory`]) when `need` bytes would not fit in the available memory
+/// ([`Budget::available`], the message of [`Budget::check`]). A need of at most half the free memory
+/// ([`free_bytes`]) fits whatever MemAvailable says, and is let through without reading it.
+pub fn check_available(what: &str, need: usize, remedy: &str) -> Result<()> {
+    if free_bytes().is_some_and(|free| need <= free / 2) {
+        return Ok(());
+    }
+    Budget::available().check(what, need, remedy)
+}
+
 /// Bytes a computation may use, and where that number comes from (for the message).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Budget {
@@ -90,6 +117,26 @@ mod tests {
         assert!(b.check("y", usize::MAX, "r").is_err());
         let half = b.scaled(0.5, "half");
         assert_eq!((half.bytes, half.source), (500, "half"));
+    }
+
+    /// A small need passes (the free memory's half covers it), an impossible one is refused with
+    /// MemAvailable's message, as [`Budget::check`] words it.
+    #[test]
+    fn available_memory_is_checked_cheaply_and_refuses_with_the_sizes() {
+        assert!(check_available("x", 1 << 20, "r").is_ok());
+        if cfg!(target_os = "linux") {
+            let free = free_bytes().unwrap();
+            assert!(free > 0 && free <= 2 * available_bytes().unwrap() + (1 << 30));
+            let e =
+                check_available("the histories", usize::MAX / 2, "use a larger dt").unwrap_err();
+            let HbrError::Memory(msg) = e else {
+                panic!("{e:?}")
+            };
+            assert!(
+                msg.contains("the histories would need") && msg.contains("MemAvailable"),
+                "{msg}"
+            );
+        }
     }
 
     #[test]

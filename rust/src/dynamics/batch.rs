@@ -22,7 +22,7 @@ use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::road::RigidRoad;
 use crate::dynamics::vehicle::{VehicleModel, VehicleRun};
 use crate::error::{HbrError, Result};
-use crate::memory::Budget;
+use crate::memory::check_available;
 
 mod block;
 
@@ -191,7 +191,7 @@ pub(super) fn check_history_memory(runs: &[BatchRun], values_per_sample: usize) 
                 .saturating_mul(8),
         )
     });
-    Budget::available().check(
+    check_available(
         &format!("the time histories of a batch of {} runs", runs.len()),
         bytes,
         "run the batch in smaller parts, or use a larger dt or a shorter distance",

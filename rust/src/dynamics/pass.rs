@@ -16,7 +16,7 @@ use crate::dynamics::rigid::{fault_step, first_off_profile, keep_earliest, rigid
 use crate::dynamics::road::{ContactPlace, Footprint, Road, RoadResponse, Step};
 use crate::dynamics::vehicle::{VehicleRun, VehicleStepper};
 use crate::error::{HbrError, Result};
-use crate::memory::Budget;
+use crate::memory::check_available;
 
 /// Options of a pass.
 #[derive(Debug, Clone, Default)]
@@ -200,7 +200,7 @@ pub(super) fn new_lives(
         .map(|r| VehicleOutput::values_per_sample(r.model.n, r.model.contacts.len()))
         .sum::<usize>()
         + 1; // the iteration count per step
-    Budget::available().check(
+    check_available(
         &format!(
             "the time histories of this pass ({} vehicle(s), {ns} samples of {values_per_sample} values)",
             runs.len()

@@ -2,7 +2,7 @@
 //! VTU series), sized and checked against the memory available before the pass starts.
 
 use crate::error::{HbrError, Result};
-use crate::memory::Budget;
+use crate::memory::check_available;
 
 /// The road's displacement at `dofs` (all DOFs when None) every `every`-th sample (0, every, 2·every, …
 /// up to the last step): the field over time for output (e.g. a VTU series), sized — and refused when
@@ -37,7 +37,7 @@ impl Snapshots {
         };
         snapshots.check_for(n_dof)?;
         let count = n_steps / every + 1;
-        Budget::available().check(
+        check_available(
             &format!("the road snapshots ({count} samples of {width} DOFs, every {every} steps)"),
             count.saturating_mul(width).saturating_mul(8),
             "record every k-th step with a larger k, the surface only, or a coarser mesh",
