@@ -499,18 +499,25 @@ impl Lane<'_> {
 /// times), `x` (2n + 2nc) rows of LANES values, `q1` n rows of LANES values. Each lane is summed column
 /// by column with a separate multiply and add, from 0, then added to 0 — the single run's product
 /// ([`VehicleStepper::equilibrium_step`]), so a lane equals its single pass bit for bit. Only the n
-/// rows of the vehicle are computed (tiles of 4 rows, then the 1–3 left).
+/// rows of the vehicle are computed (tiles of 4 rows, then the 1–3 left, or a last tile of 5).
 #[inline(always)]
 fn step_product(n: usize, ld: usize, ps: &[[f64; 4]], x: &[f64], q1: &mut [f64]) {
-    let mut i0 = 0;
-    while i0 + 4 <= n {
-        product_rows::<4>(ld, i0, ps, x, q1);
-        i0 += 4;
+    // Tiles of 4 rows; one row left over joins the last tile (5 rows: 10 accumulators still fit the
+    // registers), since a tile of one row loads each x row for a quarter of the work.
+    let fours = if n % 4 == 1 && n >= 5 {
+        n / 4 - 1
+    } else {
+        n / 4
+    };
+    for t in 0..fours {
+        product_rows::<4>(ld, 4 * t, ps, x, q1);
     }
+    let i0 = 4 * fours;
     match n - i0 {
         1 => product_rows::<1>(ld, i0, ps, x, q1),
         2 => product_rows::<2>(ld, i0, ps, x, q1),
         3 => product_rows::<3>(ld, i0, ps, x, q1),
+        5 => product_rows::<5>(ld, i0, ps, x, q1),
         _ => {}
     }
 }
