@@ -20,7 +20,7 @@ use crate::dynamics::output::VehicleOutput;
 use crate::dynamics::pass::{simulate_pass, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::road::RigidRoad;
-use crate::dynamics::vehicle::{VehicleModel, VehicleRun};
+use crate::dynamics::vehicle::{VehicleModel, VehicleRun, VehicleStepper};
 use crate::error::{HbrError, Result};
 use crate::memory::check_available;
 
@@ -155,8 +155,18 @@ pub fn simulate_batch(
             .map(|mut p| BatchOutput::All(p.vehicles.remove(0)))
         })
     } else {
+        // One stepper for every run (they drive one vehicle); where it cannot be formed, each run
+        // reports why, as its pass alone would.
+        let stepper = VehicleStepper::new(model, nm, "vehicles[0]").ok();
         let mut lanes: Vec<Result<Lane>> = parallel_map(opts.threads, runs, |r| {
-            Lane::start(&r.vehicle(model), r.profile, nm, &pass_opts(r), opts.record)
+            Lane::start(
+                &r.vehicle(model),
+                stepper.as_ref(),
+                r.profile,
+                nm,
+                &pass_opts(r),
+                opts.record,
+            )
         });
         let mut started: Vec<&mut Lane> =
             lanes.iter_mut().filter_map(|l| l.as_mut().ok()).collect();

@@ -179,6 +179,18 @@ pub(super) fn new_lives(
     nm: &Newmark,
     opts: &PassOptions,
 ) -> Result<(Vec<Live>, f64)> {
+    new_lives_with(runs, profile, nm, opts, None)
+}
+
+/// [`new_lives`], the steppers copied from `stepper` when given: the runs of a batch or a lockstep
+/// block drive one vehicle, whose stepper (~40 µs to form, its dense solves) is formed once for all.
+pub(super) fn new_lives_with(
+    runs: &[VehicleRun],
+    profile: &RoughnessProfile,
+    nm: &Newmark,
+    opts: &PassOptions,
+    stepper: Option<&VehicleStepper>,
+) -> Result<(Vec<Live>, f64)> {
     if runs.is_empty() {
         return Err(HbrError::invalid(
             "vehicles",
@@ -212,7 +224,10 @@ pub(super) fn new_lives(
     let mut lives = Vec::with_capacity(runs.len());
     for (vi, run) in runs.iter().enumerate() {
         let name = format!("vehicles[{vi}]");
-        let stepper = VehicleStepper::new(&run.model, nm, &name)?;
+        let stepper = match stepper {
+            Some(st) => st.clone(),
+            None => VehicleStepper::new(&run.model, nm, &name)?,
+        };
         let n = stepper.n;
         if run.q0.len() != n || run.v0.len() != n {
             return Err(HbrError::shape(

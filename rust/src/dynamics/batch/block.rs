@@ -17,7 +17,7 @@ use super::{BatchOutput, Record};
 use crate::buffer::Buffer;
 use crate::dynamics::newmark::{advance_lanes, Newmark};
 use crate::dynamics::output::VehicleOutput;
-use crate::dynamics::pass::{diverged, new_lives, start_at_rest, Live, PassOptions};
+use crate::dynamics::pass::{diverged, new_lives_with, start_at_rest, Live, PassOptions};
 use crate::dynamics::profile::RoughnessProfile;
 use crate::dynamics::rigid::{first_off_profile, road_input, ContactPath, CHUNK};
 use crate::dynamics::road::RigidRoad;
@@ -49,11 +49,13 @@ pub(super) struct Lane<'p> {
 }
 
 impl<'p> Lane<'p> {
-    /// Validate the run and record its sample 0, exactly as [`simulate_pass`] does for it alone (into
+    /// Validate the run and record its sample 0, exactly as [`simulate_pass`] does for it alone (its
+    /// vehicle's `stepper` copied when given, [`new_lives_with`]; into
     /// a one-step history: the whole one is allocated when its block starts, so that a batch's
     /// memory is written while it is fresh).
     pub(super) fn start(
         run: &VehicleRun,
+        stepper: Option<&VehicleStepper>,
         profile: &'p RoughnessProfile,
         nm: &Newmark,
         opts: &PassOptions,
@@ -63,7 +65,8 @@ impl<'p> Lane<'p> {
             n_steps: 1,
             ..opts.clone()
         };
-        let (mut lives, limit) = new_lives(std::slice::from_ref(run), profile, nm, &one)?;
+        let (mut lives, limit) =
+            new_lives_with(std::slice::from_ref(run), profile, nm, &one, stepper)?;
         start_at_rest(&mut lives, &[0], &mut RigidRoad, profile, nm)?;
         let live = lives.pop().expect("one run, one vehicle");
         let off_profile = first_off_profile(&live, 0, profile, nm, opts.n_steps);
