@@ -182,8 +182,8 @@ pub(super) fn new_lives(
     new_lives_with(runs, profile, nm, opts, None)
 }
 
-/// [`new_lives`], the steppers copied from `stepper` when given: the runs of a batch or a lockstep
-/// block drive one vehicle, whose stepper (~40 µs to form, its dense solves) is formed once for all.
+/// [`new_lives`], the steppers copied from `stepper` when given: the runs of a batch drive one
+/// vehicle, whose stepper (~40 µs to form, its dense solves) is formed once for all of them.
 pub(super) fn new_lives_with(
     runs: &[VehicleRun],
     profile: &RoughnessProfile,
