@@ -1,5 +1,5 @@
 //! The one reader of sparse matrices that arrive from Python as CSC arrays (indptr, indices, data):
-//! indices converted and the pattern checked to be canonical (sorted, no duplicates, in range) before
+//! indices converted and the pattern checked to be canonical (`sparse::pattern::check_csc`) before
 //! faer sees it, since faer panics on a malformed one.
 
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 
 use crate::buffer::{Buffer, IndexBuffer};
 use crate::error::{HbrError, Result};
+use crate::sparse::pattern::check_csc;
 
 /// An index array from numpy, int64 or int32 (scipy's sparse matrices keep int32 indices below 2³¹
 /// entries: taken as they are, without a converted copy in Python).
@@ -70,6 +71,14 @@ impl IndexArray<'_> {
             IndexArray::I32(a) => body(name, a.as_array(), out),
         }
     }
+
+    /// A large index array (a pattern's row indices) as usize in a huge-page buffer
+    /// ([`IndexArray::convert`]).
+    pub(crate) fn to_buffer(&self, name: &str) -> Result<IndexBuffer> {
+        let mut out = IndexBuffer::for_overwrite(self.len());
+        self.convert(name, out.as_mut_slice())?;
+        Ok(out)
+    }
 }
 
 /// A small index array (an indptr, a permutation) as usize ([`IndexArray::convert`]).
@@ -77,46 +86,6 @@ pub(crate) fn to_usize(name: &str, a: &IndexArray<'_>) -> Result<Vec<usize>> {
     let mut out = vec![0; a.len()];
     a.convert(name, &mut out)?;
     Ok(out)
-}
-
-/// Canonical CSC pattern check (faer would panic on a malformed one).
-pub(crate) fn check_csc(n: usize, indptr: &[usize], indices: &[usize]) -> Result<()> {
-    if indptr.len() != n + 1 {
-        return Err(HbrError::shape(
-            "indptr",
-            format!("length {}", n + 1),
-            format!("length {}", indptr.len()),
-        ));
-    }
-    if indptr[0] != 0 || indptr[n] != indices.len() {
-        return Err(HbrError::invalid(
-            "indptr",
-            format!(
-                "must start at 0 and end at nnz = {} (got {} .. {})",
-                indices.len(),
-                indptr[0],
-                indptr[n]
-            ),
-        ));
-    }
-    for j in 0..n {
-        if indptr[j + 1] < indptr[j] {
-            return Err(HbrError::invalid(
-                "indptr",
-                format!("decreases at column {j}; it must be non-decreasing"),
-            ));
-        }
-        let col = &indices[indptr[j]..indptr[j + 1]];
-        for (k, &i) in col.iter().enumerate() {
-            if i >= n || (k > 0 && col[k - 1] >= i) {
-                return Err(HbrError::invalid(
-                    "indices",
-                    format!("column {j} has row indices that are out of 0..{n} or not strictly increasing"),
-                ));
-            }
-        }
-    }
-    Ok(())
 }
 
 /// CSC arrays read from numpy: indices converted to usize, values copied (with the GIL; the checks and
@@ -135,8 +104,7 @@ impl CscArrays {
         indices: &IndexArray<'_>,
         data: &PyReadonlyArray1<'_, f64>,
     ) -> Result<Self> {
-        let mut ix = IndexBuffer::for_overwrite(indices.len());
-        indices.convert(&format!("{prefix}indices"), ix.as_mut_slice())?;
+        let ix = indices.to_buffer(&format!("{prefix}indices"))?;
         let mut values = Buffer::for_overwrite(data.len());
         let (to, from) = (values.as_mut_slice(), data.as_array());
         match from.as_slice() {

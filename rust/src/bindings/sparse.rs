@@ -12,12 +12,12 @@ use numpy::{
 };
 use pyo3::prelude::*;
 
-use super::csc::{check_csc, to_usize, CscArrays, IndexArray};
+use super::csc::{to_usize, CscArrays, IndexArray};
 use super::to_py;
-use crate::buffer::IndexBuffer;
 use crate::error::HbrError;
 use crate::sparse::cholesky::{Factor, SparseCholesky, Symbolic};
 use crate::sparse::ordering::{geometric_nested_dissection_checked, Ordering};
+use crate::sparse::pattern::check_csc;
 
 /// The solver settings every binding uses: rayon's threads or one, and an optional memory budget.
 pub(crate) fn settings(parallel: bool, memory_limit: Option<usize>) -> SparseCholesky {
@@ -138,10 +138,7 @@ fn analyse<'py>(
     memory_limit: Option<usize>,
 ) -> PyResult<SparseSymbolic> {
     let ip = to_usize("indptr", &indptr).map_err(to_py)?;
-    let mut ix = IndexBuffer::for_overwrite(indices.len());
-    indices
-        .convert("indices", ix.as_mut_slice())
-        .map_err(to_py)?;
+    let ix = indices.to_buffer("indices").map_err(to_py)?;
     let ix = ix.as_slice();
     check_csc(n, &ip, ix).map_err(to_py)?;
     let perm = match &perm {

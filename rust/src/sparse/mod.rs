@@ -5,6 +5,7 @@
 //!   a memory estimate and refusal); `factor`: the numeric [`Factor`] (refactor with a residual
 //!   self-check after every factorisation, solves).
 //! - [`linear_combination`]: Σ s_i·A_i on the union pattern (Newmark's K + a0 M + a1 C).
+//! - [`pattern`]: the check of a CSC pattern as it arrives (canonical, int32 or int64 indices).
 //! - [`symmetry`]: max|A|, max|A − Aᵀ| and the non-finite values of a matrix meant to be symmetric.
 //! - [`grid`]: synthetic SPD matrices with the pattern of a structured hex mesh, for tests and benches.
 
@@ -13,6 +14,7 @@ mod factor;
 pub mod grid;
 mod numeric;
 pub mod ordering;
+pub mod pattern;
 mod solve;
 pub mod symmetry;
 

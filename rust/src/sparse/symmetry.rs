@@ -8,6 +8,7 @@
 //! matrices.
 
 use crate::error::{HbrError, Result};
+use crate::sparse::pattern::{check_csc, Index};
 
 /// What [`symmetry_report`] found.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,27 +19,6 @@ pub struct SymmetryReport {
     pub max_asym: f64,
     /// How many stored values are NaN or ±∞.
     pub non_finite: usize,
-}
-
-/// An index type of CSC arrays as they arrive (scipy's int32, int64, usize).
-pub trait Index: Copy + Send + Sync {
-    /// The value as i64 (exact for every index type here).
-    fn wide(self) -> i64;
-}
-impl Index for i32 {
-    fn wide(self) -> i64 {
-        self.into()
-    }
-}
-impl Index for i64 {
-    fn wide(self) -> i64 {
-        self
-    }
-}
-impl Index for usize {
-    fn wide(self) -> i64 {
-        i64::try_from(self).unwrap_or(i64::MAX)
-    }
 }
 
 /// The report of the n × n CSC matrix (`col_ptr`, `row_idx`, `values`: canonical, i.e. row indices
@@ -66,27 +46,8 @@ pub fn symmetry_report<I: Index, J: Index>(
         .iter()
         .map(|&v| usize::try_from(v.wide()).unwrap_or(usize::MAX))
         .collect();
-    if cp[0] != 0 || cp[n] != nnz || cp.windows(2).any(|w| w[1] < w[0]) {
-        return Err(HbrError::invalid(
-            "indptr",
-            format!("must rise from 0 to nnz = {nnz} without a decrease"),
-        ));
-    }
-    // The pattern first (in range, strictly increasing in each column), so that the scan below can
-    // read every index as it is.
-    for j in 0..n {
-        let col = &row_idx[cp[j]..cp[j + 1]];
-        let mut prev = -1i64;
-        for r in col.iter().map(|r| r.wide()) {
-            if r <= prev || r >= n as i64 {
-                return Err(HbrError::invalid(
-                    "indices",
-                    format!("column {j} has row indices that are out of 0..{n} or not strictly increasing"),
-                ));
-            }
-            prev = r;
-        }
-    }
+    // The pattern first, so that the scan below can read every index as it is.
+    check_csc(n, &cp, row_idx)?;
     // Two halves of the mirror columns, one a thread (each has its own cursors; maxima and counts
     // do not depend on the split). The split balances the entries below the diagonal.
     let mid = if nnz >= 1 << 16 {
