@@ -21,8 +21,8 @@ use crate::dynamics::contact::ContactSystem;
 use crate::dynamics::newmark::{advance, velocity, Newmark};
 use crate::dynamics::output::VehicleOutput;
 use crate::dynamics::pass::{
-    check_coupling, diverged, divergence_limit, in_bounds, new_lives, record, sample_contacts,
-    Coupling, Live, PassOptions,
+    check_coupling, contact_place, diverged, divergence_limit, in_bounds, new_lives, record,
+    sample_contacts, Coupling, Live, PassOptions,
 };
 use crate::dynamics::road::{ContactPlace, RoadResponse, Step};
 use crate::dynamics::vehicle::VehicleModel;
@@ -69,6 +69,20 @@ pub trait LaneRoad: Send {
     /// Accept each lane's compressive contact forces (N, per contact) and advance; a lane whose
     /// state is no longer finite gets its error in `failed` (the others go on).
     fn commit(&mut self, forces: &[Lanes], failed: &mut [Option<HbrError>]) -> Result<()>;
+    /// [`commit`](Self::commit), and where the road can, the response of the next step `next` at
+    /// `places` into `out` in the same pass over its state (as [`predict`](Self::predict) would give
+    /// it); returns whether it did (else the caller predicts the next step).
+    fn commit_and_predict(
+        &mut self,
+        forces: &[Lanes],
+        failed: &mut [Option<HbrError>],
+        _next: Step,
+        _places: &[ContactPlace],
+        _out: &mut LaneResponse,
+    ) -> Result<bool> {
+        self.commit(forces, failed)?;
+        Ok(false)
+    }
     /// Stop stepping `lane` (its run ended or failed): its state is zeroed and stays zero.
     fn retire(&mut self, lane: usize);
 }
@@ -277,6 +291,8 @@ fn step_block<R: LaneRoad>(
     let mut lresp = LaneResponse::zeros(nc);
     let mut forces = vec![[0.0; ROAD_LANES]; nc];
     let mut failed: Vec<Option<HbrError>> = (0..ROAD_LANES).map(|_| None).collect();
+    let mut next_places: Vec<ContactPlace> = Vec::with_capacity(nc);
+    let mut predicted = false;
     for step in 1..=n_steps {
         let t = step as f64 * dt;
         if opts
@@ -324,7 +340,9 @@ fn step_block<R: LaneRoad>(
         if !any {
             break;
         }
-        road.predict(at, &places, &mut lresp)?;
+        if !predicted {
+            road.predict(at, &places, &mut lresp)?;
+        }
         for (lane, m) in members.iter_mut().enumerate() {
             let Ok(m) = m else { continue };
             if m.fault.is_some() {
@@ -344,7 +362,24 @@ fn step_block<R: LaneRoad>(
             forces.iter_mut().for_each(|f| f[lane] = 0.0);
         }
         retire_faulty(road, &mut members);
-        road.commit(&forces, &mut failed)?;
+        // The next step's places (every run's: they share them) let the road form its response in
+        // the commit's pass over its state.
+        let next = members.iter().find_map(|m| match m {
+            Ok(m) if m.fault.is_none() && step < n_steps => Some(&m.live),
+            _ => None,
+        });
+        predicted = match next {
+            Some(live) => {
+                let next = Step::new(step + 1, (step + 1) as f64 * dt);
+                next_places.clear();
+                next_places.extend((0..nc).map(|j| contact_place(live, 0, j, next.time)));
+                road.commit_and_predict(&forces, &mut failed, next, &next_places, &mut lresp)?
+            }
+            None => {
+                road.commit(&forces, &mut failed)?;
+                false
+            }
+        };
         for (lane, slot) in failed.iter_mut().enumerate() {
             if let Some(e) = slot.take() {
                 if let Some(Ok(m)) = members.get_mut(lane) {

@@ -62,6 +62,18 @@ pub(super) struct Live {
     pub(super) out: VehicleOutput,
 }
 
+/// Where contact `j` of vehicle `vi` is at time `t` (s).
+#[inline(always)]
+pub(super) fn contact_place(live: &Live, vi: usize, j: usize, t: f64) -> ContactPlace {
+    ContactPlace {
+        x: live.x0 + live.speed * t + live.dir * live.cx[j],
+        y: live.y0 + live.dir * live.cy[j],
+        vehicle: vi,
+        contact: j,
+        footprint: live.footprint[j],
+    }
+}
+
 /// Vehicle `vi`'s contacts at step `at`: their road heights `r` (m) and rates `rdot` (m/s), and their
 /// places appended to `places`; a contact off the profile is an error.
 pub(super) fn sample_contacts(
@@ -75,20 +87,13 @@ pub(super) fn sample_contacts(
 ) -> Result<()> {
     let (step, t) = (at.index, at.time);
     for j in 0..live.stepper.nc {
-        let x = live.x0 + live.speed * t + live.dir * live.cx[j];
-        let y = live.y0 + live.dir * live.cy[j];
+        let place = contact_place(live, vi, j, t);
         let (rr, slope) = profile
-            .sample(live.track[j], x)
-            .ok_or_else(|| off_profile(vi, j, step, t, x, profile))?;
+            .sample(live.track[j], place.x)
+            .ok_or_else(|| off_profile(vi, j, step, t, place.x, profile))?;
         r[j] = rr;
         rdot[j] = slope * live.speed;
-        places.push(ContactPlace {
-            x,
-            y,
-            vehicle: vi,
-            contact: j,
-            footprint: live.footprint[j],
-        });
+        places.push(place);
     }
     Ok(())
 }

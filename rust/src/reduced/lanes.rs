@@ -109,8 +109,10 @@ pub struct ReducedLanes {
     /// The coordinates every live lane starts from (zeros without an initial state).
     q_start: Vec<f64>,
     tracks: Vec<Track>,
-    /// Per contact (row-major n_c × n_b): φ_c, shared by the lanes.
+    /// Per contact (row-major n_c × n_b): φ_c, shared by the lanes; and the next step's, formed by
+    /// [`LaneRoad::commit_and_predict`].
     phi: Vec<f64>,
+    phi_next: Vec<f64>,
     zeros: Vec<f64>,
     initial: Option<Vec<f64>>,
     retired: [bool; ROAD_LANES],
@@ -138,6 +140,7 @@ impl ReducedLanes {
             q_start: vec![0.0; nb],
             tracks: Vec::new(),
             phi: Vec::new(),
+            phi_next: Vec::new(),
             zeros: vec![0.0; nb],
             initial: None,
             retired: [false; ROAD_LANES],
@@ -184,6 +187,7 @@ impl LaneRoad for ReducedLanes {
             .map(|_| Track::new(&self.basis.surface, nb))
             .collect();
         self.phi.resize(nc * nb, 0.0);
+        self.phi_next.resize(nc * nb, 0.0);
         self.load = if nc > 4 {
             vec![[0.0; ROAD_LANES]; nb]
         } else {
@@ -234,6 +238,45 @@ impl LaneRoad for ReducedLanes {
         self.commit_body(forces, failed)
     }
 
+    /// For up to four contacts: the next step's φ and G, then one pass over the state, block by
+    /// block of coordinates — the commit, then the next prediction's dot products while the block is
+    /// in L1 (the state read and written once a step instead of read twice). Each value is the one
+    /// `commit` and `predict` give (same operations, same order). A next place off the road is
+    /// left for `predict` to report.
+    fn commit_and_predict(
+        &mut self,
+        forces: &[Lanes],
+        failed: &mut [Option<HbrError>],
+        next: Step,
+        places: &[ContactPlace],
+        out: &mut LaneResponse,
+    ) -> Result<bool> {
+        if forces.len() > 4 || places.len() != forces.len() {
+            self.commit(forces, failed)?;
+            return Ok(false);
+        }
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        let formed = self.shared_response(next, places, out);
+        // self.phi now holds the next step's φ (or is partly written), self.phi_next this step's.
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        if formed.is_err() {
+            self.commit(forces, failed)?;
+            return Ok(false);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { commit_and_predict_avx2(self, forces, failed, out) };
+        } else {
+            self.commit_and_predict_body(forces, failed, out);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.commit_and_predict_body(forces, failed, out);
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        self.step = next.index;
+        Ok(true)
+    }
+
     fn retire(&mut self, lane: usize) {
         if lane >= ROAD_LANES {
             return;
@@ -269,38 +312,93 @@ unsafe fn commit_avx2(
     road.commit_body(forces, failed)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn commit_and_predict_avx2(
+    road: &mut ReducedLanes,
+    forces: &[Lanes],
+    failed: &mut [Option<HbrError>],
+    out: &mut LaneResponse,
+) {
+    road.commit_and_predict_body(forces, failed, out)
+}
+
 /// Coordinates a block of [`free_dots4`]: its state (8 kB) and rows of φ stay in L1 between the
 /// block's two sweeps.
 const DOT_BLOCK: usize = 64;
 
-/// For four rows r of φ, per lane (φ_r·q_free, φ_r·q̇_free), each a running sum over the coordinates
-/// in order. Block by block of coordinates, one sweep for the four q_free sums and one for the four
-/// q̇_free sums: eight sums of eight lanes (16 AVX2 registers) in one sweep would live on the stack.
+/// Adds coordinates k0..k1 of the four rows r of φ times the lanes' q_free (to `d`) and q̇_free (to
+/// `w`), each a running sum over the coordinates in order: one sweep for the four q_free sums and one
+/// for the four q̇_free sums (eight sums of eight lanes, 16 AVX2 registers, in one sweep would live
+/// on the stack).
+#[inline(always)]
+fn free_dots4_block(
+    x: &[[Lanes; 2]],
+    r: [&[f64]; 4],
+    (k0, k1): (usize, usize),
+    d: &mut [Lanes; 4],
+    w: &mut [Lanes; 4],
+) {
+    let (x, r0, r1, r2, r3) = (
+        &x[k0..k1],
+        &r[0][k0..k1],
+        &r[1][k0..k1],
+        &r[2][k0..k1],
+        &r[3][k0..k1],
+    );
+    for (half, sums) in [(0, d), (1, w)] {
+        let [mut s0, mut s1, mut s2, mut s3] = *sums;
+        for k in 0..x.len() {
+            let y = x[k][half];
+            let (p0, p1, p2, p3) = (r0[k], r1[k], r2[k], r3[k]);
+            s0 = lanes(|l| s0[l] + p0 * y[l]);
+            s1 = lanes(|l| s1[l] + p1 * y[l]);
+            s2 = lanes(|l| s2[l] + p2 * y[l]);
+            s3 = lanes(|l| s3[l] + p3 * y[l]);
+        }
+        *sums = [s0, s1, s2, s3];
+    }
+}
+
+/// For four rows r of φ, per lane (φ_r·q_free, φ_r·q̇_free): [`free_dots4_block`] block by block of
+/// [`DOT_BLOCK`] coordinates (the block's state and rows in L1 for its second sweep).
 #[inline(always)]
 fn free_dots4(x: &[[Lanes; 2]], r: [&[f64]; 4]) -> [(Lanes, Lanes); 4] {
     let nb = x.len();
-    let (r0, r1, r2, r3) = (&r[0][..nb], &r[1][..nb], &r[2][..nb], &r[3][..nb]);
     let z = [0.0; ROAD_LANES];
-    let mut d = [z; 4];
-    let mut w = [z; 4];
-    let mut k0 = 0;
-    while k0 < nb {
-        let k1 = (k0 + DOT_BLOCK).min(nb);
-        for (half, sums) in [(0, &mut d), (1, &mut w)] {
-            let [mut s0, mut s1, mut s2, mut s3] = *sums;
-            for k in k0..k1 {
-                let y = x[k][half];
-                let (p0, p1, p2, p3) = (r0[k], r1[k], r2[k], r3[k]);
-                s0 = lanes(|l| s0[l] + p0 * y[l]);
-                s1 = lanes(|l| s1[l] + p1 * y[l]);
-                s2 = lanes(|l| s2[l] + p2 * y[l]);
-                s3 = lanes(|l| s3[l] + p3 * y[l]);
-            }
-            *sums = [s0, s1, s2, s3];
-        }
-        k0 = k1;
+    let (mut d, mut w) = ([z; 4], [z; 4]);
+    for k0 in (0..nb).step_by(DOT_BLOCK) {
+        free_dots4_block(x, r, (k0, (k0 + DOT_BLOCK).min(nb)), &mut d, &mut w);
     }
     std::array::from_fn(|c| (d[c], w[c]))
+}
+
+/// One coordinate's commit for every lane: the load s = Σ_c P_c φ_c (with `more`, the groups before
+/// the last, added), q₁ = q_free − K̂⁻¹s into the lanes' q₁·q₁ sums `sq`, and the next free response
+/// ξ₂ = A·ξ₁ + D·s in place.
+#[inline(always)]
+fn commit_coordinate(
+    fg: &[Lanes; 4],
+    p: [f64; 4],
+    more: Option<&Lanes>,
+    f: &[f64; 8],
+    x: &mut [Lanes; 2],
+    sq: &mut Lanes,
+) {
+    let mut s = weighted_sum4(fg, p);
+    if let Some(e) = more {
+        s = lanes(|l| e[l] + s[l]);
+    }
+    let [q, v] = *x;
+    let w = f[INV];
+    let q1 = lanes(|l| q[l] - w * s[l]);
+    *sq = lanes(|l| sq[l] + q1[l] * q1[l]);
+    let (b11, b12, e1) = (f[A11], f[A12], f[D1]);
+    let (b21, b22, e2) = (f[A21], f[A22], f[D2]);
+    *x = [
+        lanes(|l| b11 * q[l] + b12 * v[l] + e1 * s[l]),
+        lanes(|l| b21 * q[l] + b22 * v[l] + e2 * s[l]),
+    ];
 }
 
 /// Σ_c f_c·φ_c of four rows at coordinate k, per lane, in the single road's order
@@ -419,25 +517,49 @@ impl ReducedLanes {
         let (packed, x) = (&m.packed[..nb], &mut self.x[..nb]);
         let mut sq = [0.0; ROAD_LANES];
         for k in 0..nb {
-            let mut s = weighted_sum4(&fg, [r0[k], r1[k], r2[k], r3[k]]);
-            if many {
-                let e = self.load[k];
-                s = lanes(|l| e[l] + s[l]);
-            }
-            let [q, v] = x[k];
-            let f = &packed[k];
-            let w = f[INV];
-            let q1 = lanes(|l| q[l] - w * s[l]);
-            sq = lanes(|l| sq[l] + q1[l] * q1[l]);
-            let (b11, b12, e1) = (f[A11], f[A12], f[D1]);
-            let (b21, b22, e2) = (f[A21], f[A22], f[D2]);
-            x[k] = [
-                lanes(|l| b11 * q[l] + b12 * v[l] + e1 * s[l]),
-                lanes(|l| b21 * q[l] + b22 * v[l] + e2 * s[l]),
-            ];
+            let more = many.then(|| &self.load[k]);
+            let p = [r0[k], r1[k], r2[k], r3[k]];
+            commit_coordinate(&fg, p, more, &packed[k], &mut x[k], &mut sq);
         }
         self.report_non_finite(sq, failed);
         Ok(())
+    }
+
+    /// [`LaneRoad::commit_and_predict`]'s pass (≤ 4 contacts; `phi` this step's rows, `phi_next` the
+    /// next step's): per block of [`DOT_BLOCK`] coordinates the commit, then the next step's dot
+    /// products over the block.
+    #[inline(always)]
+    fn commit_and_predict_body(
+        &mut self,
+        forces: &[Lanes],
+        failed: &mut [Option<HbrError>],
+        out: &mut LaneResponse,
+    ) {
+        let nb = self.x.len();
+        let nc = forces.len();
+        let m = self.map.as_ref().expect("started: shared_response checked");
+        let fg: [Lanes; 4] =
+            std::array::from_fn(|k| forces.get(k).copied().unwrap_or([0.0; ROAD_LANES]));
+        let r = four_rows(&self.phi, nb, nc, 0, &self.zeros);
+        let rn = four_rows(&self.phi_next, nb, nc, 0, &self.zeros);
+        let (r0, r1, r2, r3) = (&r[0][..nb], &r[1][..nb], &r[2][..nb], &r[3][..nb]);
+        let (packed, x) = (&m.packed[..nb], &mut self.x[..nb]);
+        let mut sq = [0.0; ROAD_LANES];
+        let z = [0.0; ROAD_LANES];
+        let (mut d, mut w) = ([z; 4], [z; 4]);
+        for k0 in (0..nb).step_by(DOT_BLOCK) {
+            let k1 = (k0 + DOT_BLOCK).min(nb);
+            for k in k0..k1 {
+                let p = [r0[k], r1[k], r2[k], r3[k]];
+                commit_coordinate(&fg, p, None, &packed[k], &mut x[k], &mut sq);
+            }
+            free_dots4_block(x, rn, (k0, k1), &mut d, &mut w);
+        }
+        for c in 0..nc {
+            out.d0[c] = lanes(|l| -d[c][l]);
+            out.v0[c] = lanes(|l| -w[c][l]);
+        }
+        self.report_non_finite(sq, failed);
     }
 }
 
