@@ -40,6 +40,34 @@ fn lanes(f: impl Fn(usize) -> f64) -> Lanes {
     std::array::from_fn(f)
 }
 
+/// The instructions the lane sweeps are compiled for. Each path runs the same operations lane by
+/// lane (vertical only, no FMA contraction), so all give the same bits (tested); the widest the CPU
+/// has is the fastest (AVX-512: one register holds the eight lanes, AVX2: two).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    Avx512,
+    Avx2,
+    Baseline,
+}
+
+impl Simd {
+    /// The paths this CPU can run, widest first (`Baseline` always).
+    pub fn available() -> Vec<Simd> {
+        let mut out = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                out.push(Simd::Avx512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                out.push(Simd::Avx2);
+            }
+        }
+        out.push(Simd::Baseline);
+        out
+    }
+}
+
 /// The per-coordinate factors of one step on a diagonal road: 1/K̂ and the map from one free
 /// response to the next, ξ₂ = A·ξ₁ + D·s with s = Σ_c P_c φ_c.
 struct StepMap {
@@ -117,6 +145,8 @@ pub struct ReducedLanes {
     initial: Option<Vec<f64>>,
     retired: [bool; ROAD_LANES],
     step: usize,
+    /// The sweeps' instructions: one of [`Simd::available`].
+    simd: Simd,
 }
 
 impl ReducedLanes {
@@ -145,8 +175,22 @@ impl ReducedLanes {
             initial: None,
             retired: [false; ROAD_LANES],
             step: 0,
+            simd: Simd::available()[0],
             basis,
         })
+    }
+
+    /// The same lanes sweeping with `simd` instead of the widest path (to compare the paths); a
+    /// path this CPU cannot run is refused.
+    pub fn with_simd(mut self, simd: Simd) -> Result<Self> {
+        if !Simd::available().contains(&simd) {
+            return Err(HbrError::invalid(
+                "reduced road",
+                format!("{simd:?} sweeps: this CPU has only {:?}", Simd::available()),
+            ));
+        }
+        self.simd = simd;
+        Ok(self)
     }
 
     /// Every lane starts from the coordinates `q0` (a static state, e.g. the gravity preload) at rest.
@@ -221,21 +265,27 @@ impl LaneRoad for ReducedLanes {
     }
 
     fn predict(&mut self, at: Step, places: &[ContactPlace], out: &mut LaneResponse) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { predict_avx2(self, at, places, out) };
+        match self.simd {
+            // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { predict_avx512(self, at, places, out) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { predict_avx2(self, at, places, out) },
+            _ => self.predict_body(at, places, out),
         }
-        self.predict_body(at, places, out)
     }
 
     fn commit(&mut self, forces: &[Lanes], failed: &mut [Option<HbrError>]) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { commit_avx2(self, forces, failed) };
+        match self.simd {
+            // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { commit_avx512(self, forces, failed) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { commit_avx2(self, forces, failed) },
+            _ => self.commit_body(forces, failed),
         }
-        self.commit_body(forces, failed)
     }
 
     /// For up to four contacts: the next step's φ and G, then one pass over the state, block by
@@ -251,30 +301,19 @@ impl LaneRoad for ReducedLanes {
         places: &[ContactPlace],
         out: &mut LaneResponse,
     ) -> Result<bool> {
-        if forces.len() > 4 || places.len() != forces.len() {
-            self.commit(forces, failed)?;
-            return Ok(false);
+        match self.simd {
+            // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe {
+                commit_and_predict_avx512(self, forces, failed, next, places, out)
+            },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe {
+                commit_and_predict_avx2(self, forces, failed, next, places, out)
+            },
+            _ => self.commit_and_predict_body(forces, failed, next, places, out),
         }
-        std::mem::swap(&mut self.phi, &mut self.phi_next);
-        let formed = self.shared_response(next, places, out);
-        // self.phi now holds the next step's φ (or is partly written), self.phi_next this step's.
-        std::mem::swap(&mut self.phi, &mut self.phi_next);
-        if formed.is_err() {
-            self.commit(forces, failed)?;
-            return Ok(false);
-        }
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { commit_and_predict_avx2(self, forces, failed, out) };
-        } else {
-            self.commit_and_predict_body(forces, failed, out);
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.commit_and_predict_body(forces, failed, out);
-        std::mem::swap(&mut self.phi, &mut self.phi_next);
-        self.step = next.index;
-        Ok(true)
     }
 
     fn retire(&mut self, lane: usize) {
@@ -289,8 +328,41 @@ impl LaneRoad for ReducedLanes {
     }
 }
 
-/// The step's bodies compiled for AVX2 (two registers hold the eight lanes); no FMA contraction, so
-/// bit-identical to the baseline path.
+/// The step's bodies compiled for AVX-512F and for AVX2 ([`Simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn predict_avx512(
+    road: &mut ReducedLanes,
+    at: Step,
+    places: &[ContactPlace],
+    out: &mut LaneResponse,
+) -> Result<()> {
+    road.predict_body(at, places, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn commit_avx512(
+    road: &mut ReducedLanes,
+    forces: &[Lanes],
+    failed: &mut [Option<HbrError>],
+) -> Result<()> {
+    road.commit_body(forces, failed)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn commit_and_predict_avx512(
+    road: &mut ReducedLanes,
+    forces: &[Lanes],
+    failed: &mut [Option<HbrError>],
+    next: Step,
+    places: &[ContactPlace],
+    out: &mut LaneResponse,
+) -> Result<bool> {
+    road.commit_and_predict_body(forces, failed, next, places, out)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn predict_avx2(
@@ -318,9 +390,11 @@ unsafe fn commit_and_predict_avx2(
     road: &mut ReducedLanes,
     forces: &[Lanes],
     failed: &mut [Option<HbrError>],
+    next: Step,
+    places: &[ContactPlace],
     out: &mut LaneResponse,
-) {
-    road.commit_and_predict_body(forces, failed, out)
+) -> Result<bool> {
+    road.commit_and_predict_body(forces, failed, next, places, out)
 }
 
 /// Coordinates a block of [`free_dots4`]: its state (8 kB) and rows of φ stay in L1 between the
@@ -525,11 +599,38 @@ impl ReducedLanes {
         Ok(())
     }
 
+    #[inline(always)]
+    fn commit_and_predict_body(
+        &mut self,
+        forces: &[Lanes],
+        failed: &mut [Option<HbrError>],
+        next: Step,
+        places: &[ContactPlace],
+        out: &mut LaneResponse,
+    ) -> Result<bool> {
+        if forces.len() > 4 || places.len() != forces.len() {
+            self.commit(forces, failed)?;
+            return Ok(false);
+        }
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        let formed = self.shared_response(next, places, out);
+        // self.phi now holds the next step's φ (or is partly written), self.phi_next this step's.
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        if formed.is_err() {
+            self.commit(forces, failed)?;
+            return Ok(false);
+        }
+        self.commit_then_next_dots(forces, failed, out);
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        self.step = next.index;
+        Ok(true)
+    }
+
     /// [`LaneRoad::commit_and_predict`]'s pass (≤ 4 contacts; `phi` this step's rows, `phi_next` the
     /// next step's): per block of [`DOT_BLOCK`] coordinates the commit, then the next step's dot
     /// products over the block.
     #[inline(always)]
-    fn commit_and_predict_body(
+    fn commit_then_next_dots(
         &mut self,
         forces: &[Lanes],
         failed: &mut [Option<HbrError>],

@@ -9,7 +9,7 @@
 //! * `load_space` — the loads a tyre on each wheel path can apply (the build's first block).
 //! * `probe` — the moving unit load the a-posteriori estimate runs on each reduced model.
 //! * [`road`] — [`road::ReducedRoad`], the core's [`crate::dynamics::Road`] on that basis.
-//! * `lanes` — [`ReducedLanes`]: four copies of the reduced road stepped together for a lockstep block
+//! * `lanes` — [`ReducedLanes`]: eight copies of the reduced road stepped together for a lockstep block
 //!   of runs ([`crate::dynamics::lockstep`]).
 //! * `track` — one contact's footprint load in the basis coordinates along x, interpolated exactly
 //!   between the break points of its weights.
@@ -27,7 +27,7 @@ mod track;
 pub use basis::{
     build_basis, BasisOptions, BuildReport, ReducedBasis, ReducedDamping, WheelPath, MODEL_VERSION,
 };
-pub use lanes::ReducedLanes;
+pub use lanes::{ReducedLanes, Simd};
 pub use road::ReducedRoad;
 
 #[cfg(test)]

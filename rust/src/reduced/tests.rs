@@ -728,3 +728,63 @@ fn lockstep_lanes_equal_single_passes() {
         "{err}"
     );
 }
+
+/// The lanes' sweeps compiled for each instruction set this CPU has (AVX-512, AVX2, the baseline's
+/// SSE2) give the same bits: a vehicle of one contact (the fused commit and prediction) and one of five
+/// (commit, then prediction), with loss of contact; and a path the CPU lacks is refused.
+#[test]
+fn lane_sweeps_give_the_same_bits_on_every_instruction_set() {
+    use crate::dynamics::{simulate_lockstep, BatchRun, LockstepOptions};
+    use crate::reduced::{ReducedLanes, Simd};
+    let fe = model(false);
+    let nm = Newmark::average_acceleration(1e-3).unwrap();
+    let b = Arc::new(basis(&fe, &[1.0, 2.0], 0.005));
+    let available = Simd::available();
+    assert_eq!(available.last(), Some(&Simd::Baseline));
+    for cars in [1, 5] {
+        let model = train(cars);
+        let profs: Vec<RoughnessProfile> = (0..8)
+            .map(|i| profile_phased(15.0 * (0.6 + 0.15 * i as f64), 0.7 * i as f64, 2000))
+            .collect();
+        let runs: Vec<BatchRun> = profs
+            .iter()
+            .map(|p| BatchRun {
+                x0: 0.5,
+                y0: 0.0,
+                speed: 20.0,
+                q0: vec![0.0; model.n],
+                v0: vec![0.0; model.n],
+                profile: p,
+                n_steps: 400,
+            })
+            .collect();
+        let opts = LockstepOptions {
+            contact_loss: true,
+            threads: 1,
+            ..Default::default()
+        };
+        let with = |simd| {
+            let lanes = || ReducedLanes::of_validated(Arc::clone(&b))?.with_simd(simd);
+            simulate_lockstep(&model, &runs, lanes, &nm, &opts).unwrap()
+        };
+        let base = with(Simd::Baseline);
+        for &simd in &available {
+            for (i, (g, s)) in with(simd).iter().zip(&base).enumerate() {
+                let (g, s) = (g.as_ref().unwrap(), s.as_ref().unwrap());
+                let what = format!("{cars} cars, {simd:?}, run {i}");
+                assert_eq!(g.contact_force(), s.contact_force(), "{what}: forces");
+                assert_eq!(g.road_deflection(), s.road_deflection(), "{what}");
+                assert_eq!(g.a(), s.a(), "{what}: accelerations");
+                assert!(g.contact_force().contains(&0.0), "{what}: no lift-off");
+            }
+        }
+    }
+    let all = [Simd::Avx512, Simd::Avx2, Simd::Baseline];
+    for simd in all.into_iter().filter(|s| !available.contains(s)) {
+        let err = ReducedLanes::of_validated(Arc::clone(&b))
+            .and_then(|l| l.with_simd(simd))
+            .err()
+            .expect("a path the CPU lacks is refused");
+        assert!(err.to_string().contains("this CPU has only"), "{err}");
+    }
+}
