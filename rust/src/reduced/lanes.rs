@@ -268,10 +268,10 @@ impl LaneRoad for ReducedLanes {
         match self.simd {
             // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => unsafe { predict_avx512(self, at, places, out) },
+            Simd::Avx512 => unsafe { avx512::predict(self, at, places, out) },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => unsafe { predict_avx2(self, at, places, out) },
+            Simd::Avx2 => unsafe { avx2::predict(self, at, places, out) },
             _ => self.predict_body(at, places, out),
         }
     }
@@ -280,10 +280,10 @@ impl LaneRoad for ReducedLanes {
         match self.simd {
             // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => unsafe { commit_avx512(self, forces, failed) },
+            Simd::Avx512 => unsafe { avx512::commit(self, forces, failed) },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => unsafe { commit_avx2(self, forces, failed) },
+            Simd::Avx2 => unsafe { avx2::commit(self, forces, failed) },
             _ => self.commit_body(forces, failed),
         }
     }
@@ -305,12 +305,12 @@ impl LaneRoad for ReducedLanes {
             // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
             #[cfg(target_arch = "x86_64")]
             Simd::Avx512 => unsafe {
-                commit_and_predict_avx512(self, forces, failed, next, places, out)
+                avx512::commit_and_predict(self, forces, failed, next, places, out)
             },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
             Simd::Avx2 => unsafe {
-                commit_and_predict_avx2(self, forces, failed, next, places, out)
+                avx2::commit_and_predict(self, forces, failed, next, places, out)
             },
             _ => self.commit_and_predict_body(forces, failed, next, places, out),
         }
@@ -328,74 +328,52 @@ impl LaneRoad for ReducedLanes {
     }
 }
 
-/// The step's bodies compiled for AVX-512F and for AVX2 ([`Simd`]).
+/// The step's bodies compiled for one instruction set ([`Simd`]), a module each. Their functions are
+/// `unsafe`: the caller makes sure the CPU has the feature.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn predict_avx512(
-    road: &mut ReducedLanes,
-    at: Step,
-    places: &[ContactPlace],
-    out: &mut LaneResponse,
-) -> Result<()> {
-    road.predict_body(at, places, out)
+macro_rules! compiled_for {
+    ($module:ident, $feature:literal) => {
+        mod $module {
+            use super::*;
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn predict(
+                road: &mut ReducedLanes,
+                at: Step,
+                places: &[ContactPlace],
+                out: &mut LaneResponse,
+            ) -> Result<()> {
+                road.predict_body(at, places, out)
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn commit(
+                road: &mut ReducedLanes,
+                forces: &[Lanes],
+                failed: &mut [Option<HbrError>],
+            ) -> Result<()> {
+                road.commit_body(forces, failed)
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn commit_and_predict(
+                road: &mut ReducedLanes,
+                forces: &[Lanes],
+                failed: &mut [Option<HbrError>],
+                next: Step,
+                places: &[ContactPlace],
+                out: &mut LaneResponse,
+            ) -> Result<bool> {
+                road.commit_and_predict_body(forces, failed, next, places, out)
+            }
+        }
+    };
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn commit_avx512(
-    road: &mut ReducedLanes,
-    forces: &[Lanes],
-    failed: &mut [Option<HbrError>],
-) -> Result<()> {
-    road.commit_body(forces, failed)
-}
-
+compiled_for!(avx512, "avx512f");
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn commit_and_predict_avx512(
-    road: &mut ReducedLanes,
-    forces: &[Lanes],
-    failed: &mut [Option<HbrError>],
-    next: Step,
-    places: &[ContactPlace],
-    out: &mut LaneResponse,
-) -> Result<bool> {
-    road.commit_and_predict_body(forces, failed, next, places, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn predict_avx2(
-    road: &mut ReducedLanes,
-    at: Step,
-    places: &[ContactPlace],
-    out: &mut LaneResponse,
-) -> Result<()> {
-    road.predict_body(at, places, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn commit_avx2(
-    road: &mut ReducedLanes,
-    forces: &[Lanes],
-    failed: &mut [Option<HbrError>],
-) -> Result<()> {
-    road.commit_body(forces, failed)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn commit_and_predict_avx2(
-    road: &mut ReducedLanes,
-    forces: &[Lanes],
-    failed: &mut [Option<HbrError>],
-    next: Step,
-    places: &[ContactPlace],
-    out: &mut LaneResponse,
-) -> Result<bool> {
-    road.commit_and_predict_body(forces, failed, next, places, out)
-}
+compiled_for!(avx2, "avx2");
 
 /// Coordinates a block of [`free_dots4`]: its state (8 kB) and rows of φ stay in L1 between the
 /// block's two sweeps.

@@ -586,6 +586,26 @@ fn profile_phased(amp: f64, phase: f64, len: usize) -> RoughnessProfile {
     RoughnessProfile::new(-8.0, dx, vec![z]).unwrap()
 }
 
+/// One run a profile of `model` from rest at x0 = 0.5 m, 20 m/s, on the wheel path y = 0.
+fn runs_from_rest<'a>(
+    model: &crate::dynamics::VehicleModel,
+    profs: &'a [RoughnessProfile],
+    n_steps: usize,
+) -> Vec<crate::dynamics::BatchRun<'a>> {
+    profs
+        .iter()
+        .map(|p| crate::dynamics::BatchRun {
+            x0: 0.5,
+            y0: 0.0,
+            speed: 20.0,
+            q0: vec![0.0; model.n],
+            v0: vec![0.0; model.n],
+            profile: p,
+            n_steps,
+        })
+        .collect()
+}
+
 /// Runs in lockstep on copies of the reduced road (`ReducedLanes`, eight lanes a block) against each
 /// run's own single pass on `ReducedRoad`: ten runs (a full block and one with six idle lanes), a
 /// vehicle of one contact and one of five (two groups of four), monolithic, with loss of contact and
@@ -626,18 +646,7 @@ fn lockstep_lanes_equal_single_passes() {
                 )
             })
             .collect();
-        let runs: Vec<BatchRun> = profs
-            .iter()
-            .map(|p| BatchRun {
-                x0: 0.5,
-                y0: 0.0,
-                speed: 20.0,
-                q0: vec![0.0; model.n],
-                v0: vec![0.0; model.n],
-                profile: p,
-                n_steps: steps,
-            })
-            .collect();
+        let runs = runs_from_rest(&model, &profs, steps);
         let opts = |threads| LockstepOptions {
             coupling,
             contact_loss: loss,
@@ -734,7 +743,7 @@ fn lockstep_lanes_equal_single_passes() {
 /// (commit, then prediction), with loss of contact; and a path the CPU lacks is refused.
 #[test]
 fn lane_sweeps_give_the_same_bits_on_every_instruction_set() {
-    use crate::dynamics::{simulate_lockstep, BatchRun, LockstepOptions};
+    use crate::dynamics::{simulate_lockstep, LockstepOptions};
     use crate::reduced::{ReducedLanes, Simd};
     let fe = model(false);
     let nm = Newmark::average_acceleration(1e-3).unwrap();
@@ -746,18 +755,7 @@ fn lane_sweeps_give_the_same_bits_on_every_instruction_set() {
         let profs: Vec<RoughnessProfile> = (0..8)
             .map(|i| profile_phased(15.0 * (0.6 + 0.15 * i as f64), 0.7 * i as f64, 2000))
             .collect();
-        let runs: Vec<BatchRun> = profs
-            .iter()
-            .map(|p| BatchRun {
-                x0: 0.5,
-                y0: 0.0,
-                speed: 20.0,
-                q0: vec![0.0; model.n],
-                v0: vec![0.0; model.n],
-                profile: p,
-                n_steps: 400,
-            })
-            .collect();
+        let runs = runs_from_rest(&model, &profs, 400);
         let opts = LockstepOptions {
             contact_loss: true,
             threads: 1,
