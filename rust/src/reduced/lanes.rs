@@ -13,8 +13,9 @@
 //! and q₁ = q_free − K̂⁻¹Σ_c P_c φ_c for the finiteness check) and the prediction's dot products
 //! d0 = −φᵀq_free, v0 = −φᵀq̇_free — two state vectors read twice a step instead of four vectors read
 //! or written seven times, and ~37 operations a coordinate and lane instead of ~48. They run with the
-//! lanes side by side (coordinate-major, [f64; 8] per coordinate: two AVX2 registers), each shared
-//! per-coordinate value (φ_c, the map's factors) read once for eight runs.
+//! lanes side by side (coordinate-major, [f64; 8] per coordinate: one AVX-512 register or two AVX2
+//! registers, [`Simd`]), each shared per-coordinate value (φ_c, the map's factors) read once for
+//! eight runs.
 //!
 //! Per lane the arithmetic equals the single road's in exact arithmetic; in floating point it differs
 //! by round-off (the map applied in collapsed form, and the dot products summed in another order:
