@@ -125,7 +125,10 @@ pub fn advance_all(
     for ((((q, v), acc), q1), ((qo, vo), ao)) in state.zip(rows) {
         let (q, v, acc) = (quad(q), quad(v), quad(acc));
         advance_lanes(a, q1.try_into().expect("chunks of 4"), q, v, acc);
-        (*quad(qo), *quad(vo), *quad(ao)) = (*q, *v, *acc);
+        // One copy each, from the registers (assigned as a tuple, the three went through the stack).
+        *quad(qo) = *q;
+        *quad(vo) = *v;
+        *quad(ao) = *acc;
     }
     for i in n - n % 4..n {
         let (v1, a1) = advance(a, q1[i], q[i], v[i], acc[i]);

@@ -363,7 +363,7 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
         .zip(rows.a.chunks_exact_mut(n))
         .zip(rows.force.chunks_exact_mut(nc));
     for (s, (((qo, vo), ao), po)) in per_step.enumerate() {
-        x[2 * n + nc..].copy_from_slice(po);
+        copy_short(&mut x[2 * n + nc..], po);
         if LD == 0 {
             st.equilibrium_step(x, &mut q1);
         } else {
@@ -384,9 +384,30 @@ fn steps_body<const LD: usize>(k: Steps) -> Option<usize> {
             *p = st.tyre_force(j, f1[j], q, v);
         }
         // The new state is in equilibrium with this step's input.
-        f0.copy_from_slice(f1);
+        copy_short(f0, f1);
     }
     None
+}
+
+/// dst ← src for a vehicle's few contacts: fixed-size copies up to eight (`copy_from_slice` of a
+/// length known only at run time is a library call, twice a step).
+#[inline(always)]
+fn copy_short(dst: &mut [f64], src: &[f64]) {
+    fn fixed<const L: usize>(dst: &mut [f64], src: &[f64]) {
+        let d: &mut [f64; L] = dst.try_into().expect("the same length");
+        *d = src.try_into().expect("the same length");
+    }
+    match src.len() {
+        1 => fixed::<1>(dst, src),
+        2 => fixed::<2>(dst, src),
+        3 => fixed::<3>(dst, src),
+        4 => fixed::<4>(dst, src),
+        5 => fixed::<5>(dst, src),
+        6 => fixed::<6>(dst, src),
+        7 => fixed::<7>(dst, src),
+        8 => fixed::<8>(dst, src),
+        _ => dst.copy_from_slice(src),
+    }
 }
 
 /// q₁ = [A | B | S₀ | S]·x for a column-major `ps` of leading dimension LD (zero rows below n): summed

@@ -23,6 +23,7 @@ use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
 use crate::reduced::kernels::{axpy, dot, dot2, dots2x4, sub_weighted4, wdot, weighted_gram4};
+use crate::reduced::lanes::Simd;
 use crate::reduced::track::Track;
 
 enum Effective {
@@ -155,7 +156,10 @@ pub(super) fn diagonal_factors(omega2: &[f64], c: &[f64], a: &[f64; 8]) -> [Vec<
 }
 
 /// φ_c of every contact of `places` (step `at`) from its track, into the rows of `phi` (n_c × n_b);
-/// a footprint off the road is the contact's error at that step.
+/// a footprint off the road is the contact's error at that step. Inlined, so that the interpolation
+/// runs with the instructions of the step that calls it (as a function of its own it was compiled for
+/// SSE2: ~24 % of a single reduced pass on the default mesh).
+#[inline(always)]
 pub(super) fn contact_phis(
     basis: &ReducedBasis,
     tracks: &mut [Track],
@@ -220,6 +224,8 @@ pub struct ReducedRoad {
     history: Vec<f64>,
     initial: Option<Vec<f64>>,
     step: usize,
+    /// The step's instructions: one of [`Simd::available`].
+    simd: Simd,
 }
 
 impl ReducedRoad {
@@ -261,7 +267,21 @@ impl ReducedRoad {
             history: Vec::new(),
             initial: None,
             step: 0,
+            simd: Simd::available()[0],
         })
+    }
+
+    /// The same road stepping with `simd` instead of the widest path (to compare the paths); a path
+    /// this CPU cannot run is refused.
+    pub fn with_simd(mut self, simd: Simd) -> Result<Self> {
+        if !Simd::available().contains(&simd) {
+            return Err(HbrError::invalid(
+                "reduced road",
+                format!("{simd:?} steps: this CPU has only {:?}", Simd::available()),
+            ));
+        }
+        self.simd = simd;
+        Ok(self)
     }
 
     /// Start from the coordinates `q0` (a static state, e.g. the gravity preload) at rest.
@@ -280,6 +300,8 @@ impl ReducedRoad {
         &self.history
     }
 
+    // Inlined: its dot products are compiled with the step's instructions.
+    #[inline(always)]
     fn record_now(&mut self) {
         let nb = self.q.len();
         for &r in &self.record {
@@ -364,42 +386,61 @@ impl Road for ReducedRoad {
     }
 
     fn predict(&mut self, at: Step, places: &[ContactPlace], out: &mut RoadResponse) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { predict_avx2(self, at, places, out) };
+        match self.simd {
+            // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { avx512::predict(self, at, places, out) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { avx2::predict(self, at, places, out) },
+            _ => self.predict_body(at, places, out),
         }
-        self.predict_body(at, places, out)
     }
 
     fn commit(&mut self, _places: &[ContactPlace], forces: &[f64]) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { commit_avx2(self, forces) };
+        match self.simd {
+            // SAFETY: `simd` is one of `Simd::available()`: the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { avx512::commit(self, forces) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { avx2::commit(self, forces) },
+            _ => self.commit_body(forces),
         }
-        self.commit_body(forces)
     }
 }
 
-/// The step's body compiled for AVX2 (4 doubles a lane instead of SSE2's 2); no FMA contraction, so
-/// bit-identical to the baseline path.
+/// The step's bodies compiled for one instruction set ([`Simd`]: 8, 4 or 2 doubles a register), a
+/// module each; without FMA contraction every path gives the same bits. Their functions are
+/// `unsafe`: the caller makes sure the CPU has the feature.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn predict_avx2(
-    road: &mut ReducedRoad,
-    at: Step,
-    places: &[ContactPlace],
-    out: &mut RoadResponse,
-) -> Result<()> {
-    road.predict_body(at, places, out)
+macro_rules! compiled_for {
+    ($module:ident, $feature:literal) => {
+        mod $module {
+            use super::*;
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn predict(
+                road: &mut ReducedRoad,
+                at: Step,
+                places: &[ContactPlace],
+                out: &mut RoadResponse,
+            ) -> Result<()> {
+                road.predict_body(at, places, out)
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn commit(road: &mut ReducedRoad, forces: &[f64]) -> Result<()> {
+                road.commit_body(forces)
+            }
+        }
+    };
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn commit_avx2(road: &mut ReducedRoad, forces: &[f64]) -> Result<()> {
-    road.commit_body(forces)
-}
+compiled_for!(avx512, "avx512f");
+#[cfg(target_arch = "x86_64")]
+compiled_for!(avx2, "avx2");
 
 impl ReducedRoad {
     #[inline(always)]

@@ -786,3 +786,72 @@ fn lane_sweeps_give_the_same_bits_on_every_instruction_set() {
         assert!(err.to_string().contains("this CPU has only"), "{err}");
     }
 }
+
+/// The single road's step compiled for each instruction set this CPU has (AVX-512, AVX2, the
+/// baseline's SSE2) gives the same bits: five tyres (a group of four and one) with loss of contact and
+/// two recorded surface rows, on the diagonal step and on the dense one; a path the CPU lacks is
+/// refused.
+#[test]
+fn road_steps_give_the_same_bits_on_every_instruction_set() {
+    use crate::reduced::Simd;
+    let fe = model(false);
+    let b = basis(&fe, &[1.0, 2.0], 0.005);
+    let ReducedDamping::Diagonal(c) = &b.damping else {
+        panic!("a Rayleigh-damped road has a diagonal reduced damping")
+    };
+    let nb = b.n_basis();
+    let mut dense = vec![0.0; nb * nb];
+    for (k, ck) in c.iter().enumerate() {
+        dense[k * nb + k] = *ck;
+    }
+    let b_dense = Arc::new(ReducedBasis {
+        damping: ReducedDamping::Dense(dense),
+        ..b.clone()
+    });
+    let b = Arc::new(b);
+    let runs = [
+        quarter_car(1.0, -1.0, 20.0),
+        quarter_car(2.0, -2.5, 20.0),
+        quarter_car(1.0, -4.0, 20.0),
+        quarter_car(2.0, -5.5, 20.0),
+        quarter_car(1.0, -7.0, 20.0),
+    ];
+    let prof = profile_scaled(15.0);
+    let available = Simd::available();
+    assert_eq!(available.last(), Some(&Simd::Baseline));
+    for (name, basis) in [("diagonal", &b), ("dense", &b_dense)] {
+        let on = |simd| {
+            let mut road = ReducedRoad::new(Arc::clone(basis), vec![3, 40])
+                .unwrap()
+                .with_simd(simd)
+                .unwrap();
+            let out = run_on(&mut road, &runs, Coupling::Monolithic, true, 900, &prof);
+            (out, road.history().to_vec())
+        };
+        let (base, base_history) = on(Simd::Baseline);
+        let lifted = base.vehicles[0]
+            .contact_force()
+            .iter()
+            .filter(|&&p| p == 0.0)
+            .count();
+        assert!(lifted > 0, "{name}: no lift-off");
+        for &simd in &available {
+            let (got, history) = on(simd);
+            let what = format!("{name}, {simd:?}");
+            for (g, s) in got.vehicles.iter().zip(&base.vehicles) {
+                assert_eq!(g.contact_force(), s.contact_force(), "{what}: forces");
+                assert_eq!(g.road_deflection(), s.road_deflection(), "{what}");
+                assert_eq!(g.a(), s.a(), "{what}: accelerations");
+            }
+            assert_eq!(history, base_history, "{what}: recorded rows");
+        }
+    }
+    let all = [Simd::Avx512, Simd::Avx2, Simd::Baseline];
+    for simd in all.into_iter().filter(|s| !available.contains(s)) {
+        let err = ReducedRoad::new(Arc::clone(&b), vec![])
+            .and_then(|r| r.with_simd(simd))
+            .err()
+            .expect("a path the CPU lacks is refused");
+        assert!(err.to_string().contains("this CPU has only"), "{err}");
+    }
+}
