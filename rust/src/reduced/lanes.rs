@@ -67,6 +67,19 @@ impl Simd {
         out.push(Simd::Baseline);
         out
     }
+
+    /// This path if the CPU can run it, else an error naming what it has (`what`: the steps or
+    /// sweeps it would run).
+    pub fn supported(self, what: &str) -> Result<Simd> {
+        if Simd::available().contains(&self) {
+            Ok(self)
+        } else {
+            Err(HbrError::invalid(
+                "reduced road",
+                format!("{self:?} {what}: this CPU has only {:?}", Simd::available()),
+            ))
+        }
+    }
 }
 
 /// The per-coordinate factors of one step on a diagonal road: 1/K̂ and the map from one free
@@ -184,13 +197,7 @@ impl ReducedLanes {
     /// The same lanes sweeping with `simd` instead of the widest path (to compare the paths); a
     /// path this CPU cannot run is refused.
     pub fn with_simd(mut self, simd: Simd) -> Result<Self> {
-        if !Simd::available().contains(&simd) {
-            return Err(HbrError::invalid(
-                "reduced road",
-                format!("{simd:?} sweeps: this CPU has only {:?}", Simd::available()),
-            ));
-        }
-        self.simd = simd;
+        self.simd = simd.supported("sweeps")?;
         Ok(self)
     }
 

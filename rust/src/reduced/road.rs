@@ -274,13 +274,7 @@ impl ReducedRoad {
     /// The same road stepping with `simd` instead of the widest path (to compare the paths); a path
     /// this CPU cannot run is refused.
     pub fn with_simd(mut self, simd: Simd) -> Result<Self> {
-        if !Simd::available().contains(&simd) {
-            return Err(HbrError::invalid(
-                "reduced road",
-                format!("{simd:?} steps: this CPU has only {:?}", Simd::available()),
-            ));
-        }
-        self.simd = simd;
+        self.simd = simd.supported("steps")?;
         Ok(self)
     }
 

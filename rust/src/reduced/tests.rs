@@ -312,14 +312,9 @@ fn dense_damping_and_off_path_contacts() {
     );
 }
 
-/// The diagonal step's fused sweeps (K̂⁻¹ applied inside them, four contacts a sweep, pairs across
-/// groups one by one) against the dense step on the same basis (the damping written as a dense
-/// matrix: K̂ factorised, K̂⁻¹φ formed per contact): five tyres (a group of four and one), with and
-/// without loss of contact, agree to round-off.
-#[test]
-fn diagonal_sweeps_equal_the_dense_step() {
-    let fe = model(false);
-    let b = basis(&fe, &[1.0, 2.0], 0.005);
+/// The same basis with its diagonal reduced damping written as a dense matrix: the dense step
+/// (K̂ factorised, K̂⁻¹φ formed per contact) on the very same road.
+fn with_dense_damping(b: &ReducedBasis) -> ReducedBasis {
     let ReducedDamping::Diagonal(c) = &b.damping else {
         panic!("a Rayleigh-damped road has a diagonal reduced damping")
     };
@@ -328,18 +323,35 @@ fn diagonal_sweeps_equal_the_dense_step() {
     for (k, ck) in c.iter().enumerate() {
         dense[k * nb + k] = *ck;
     }
-    let b_dense = ReducedBasis {
+    ReducedBasis {
         damping: ReducedDamping::Dense(dense),
         ..b.clone()
-    };
-    let (b, b_dense) = (Arc::new(b), Arc::new(b_dense));
-    let runs = [
+    }
+}
+
+/// Five quarter cars one behind the other on the two wheel paths at 20 m/s: a group of four contacts
+/// and one more.
+fn five_tyres() -> [VehicleRun; 5] {
+    [
         quarter_car(1.0, -1.0, 20.0),
         quarter_car(2.0, -2.5, 20.0),
         quarter_car(1.0, -4.0, 20.0),
         quarter_car(2.0, -5.5, 20.0),
         quarter_car(1.0, -7.0, 20.0),
-    ];
+    ]
+}
+
+/// The diagonal step's fused sweeps (K̂⁻¹ applied inside them, four contacts a sweep, pairs across
+/// groups one by one) against the dense step on the same basis (the damping written as a dense
+/// matrix: K̂ factorised, K̂⁻¹φ formed per contact): five tyres (a group of four and one), with and
+/// without loss of contact, agree to round-off.
+#[test]
+fn diagonal_sweeps_equal_the_dense_step() {
+    let fe = model(false);
+    let b = basis(&fe, &[1.0, 2.0], 0.005);
+    let b_dense = with_dense_damping(&b);
+    let (b, b_dense) = (Arc::new(b), Arc::new(b_dense));
+    let runs = five_tyres();
     for (amp, loss) in [(1.0, false), (15.0, true)] {
         let prof = profile_scaled(amp);
         let diag = run_on(
@@ -796,26 +808,9 @@ fn road_steps_give_the_same_bits_on_every_instruction_set() {
     use crate::reduced::Simd;
     let fe = model(false);
     let b = basis(&fe, &[1.0, 2.0], 0.005);
-    let ReducedDamping::Diagonal(c) = &b.damping else {
-        panic!("a Rayleigh-damped road has a diagonal reduced damping")
-    };
-    let nb = b.n_basis();
-    let mut dense = vec![0.0; nb * nb];
-    for (k, ck) in c.iter().enumerate() {
-        dense[k * nb + k] = *ck;
-    }
-    let b_dense = Arc::new(ReducedBasis {
-        damping: ReducedDamping::Dense(dense),
-        ..b.clone()
-    });
+    let b_dense = Arc::new(with_dense_damping(&b));
     let b = Arc::new(b);
-    let runs = [
-        quarter_car(1.0, -1.0, 20.0),
-        quarter_car(2.0, -2.5, 20.0),
-        quarter_car(1.0, -4.0, 20.0),
-        quarter_car(2.0, -5.5, 20.0),
-        quarter_car(1.0, -7.0, 20.0),
-    ];
+    let runs = five_tyres();
     let prof = profile_scaled(15.0);
     let available = Simd::available();
     assert_eq!(available.last(), Some(&Simd::Baseline));
