@@ -1,6 +1,7 @@
 //! Dense vector kernels of the reduced road's step, written so the compiler packs them into SIMD
-//! registers: reductions run in four independent partial sums (a single running sum is a dependency
-//! chain the compiler may not reorder), element-wise loops run over exact chunks. The reduced road
+//! registers: reductions run in independent partial sums (eight in the dot products, four in the
+//! four-row kernels below; a single running sum is a dependency chain the compiler may not reorder),
+//! element-wise loops run over exact chunks. The reduced road
 //! calls them from a body compiled for AVX-512, AVX2 and SSE2 (chosen at run time); without FMA
 //! contraction every path gives the same bits.
 
