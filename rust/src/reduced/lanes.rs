@@ -33,53 +33,13 @@ use crate::reduced::basis::{ReducedBasis, ReducedDamping};
 use crate::reduced::road::{
     check_wheel_paths, contact_phis, diagonal_factors, diagonal_gram, four_rows,
 };
+use crate::reduced::simd::Simd;
 use crate::reduced::track::Track;
 
 /// One value per lane from `f(lane)`.
 #[inline(always)]
 fn lanes(f: impl Fn(usize) -> f64) -> Lanes {
     std::array::from_fn(f)
-}
-
-/// The instructions the lane sweeps are compiled for. Each path runs the same operations lane by
-/// lane (vertical only, no FMA contraction), so all give the same bits (tested); the widest the CPU
-/// has is the fastest (AVX-512: one register holds the eight lanes, AVX2: two).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Simd {
-    Avx512,
-    Avx2,
-    Baseline,
-}
-
-impl Simd {
-    /// The paths this CPU can run, widest first (`Baseline` always).
-    pub fn available() -> Vec<Simd> {
-        let mut out = Vec::new();
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                out.push(Simd::Avx512);
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                out.push(Simd::Avx2);
-            }
-        }
-        out.push(Simd::Baseline);
-        out
-    }
-
-    /// This path if the CPU can run it, else an error naming what it has (`what`: the steps or
-    /// sweeps it would run).
-    pub fn supported(self, what: &str) -> Result<Simd> {
-        if Simd::available().contains(&self) {
-            Ok(self)
-        } else {
-            Err(HbrError::invalid(
-                "reduced road",
-                format!("{self:?} {what}: this CPU has only {:?}", Simd::available()),
-            ))
-        }
-    }
 }
 
 /// The per-coordinate factors of one step on a diagonal road: 1/K̂ and the map from one free

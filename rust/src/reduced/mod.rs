@@ -22,13 +22,15 @@ mod lanes;
 mod load_space;
 mod probe;
 pub mod road;
+mod simd;
 mod track;
 
 pub use basis::{
     build_basis, BasisOptions, BuildReport, ReducedBasis, ReducedDamping, WheelPath, MODEL_VERSION,
 };
-pub use lanes::{ReducedLanes, Simd};
+pub use lanes::ReducedLanes;
 pub use road::ReducedRoad;
+pub use simd::Simd;
 
 #[cfg(test)]
 mod tests;

@@ -23,7 +23,7 @@ use crate::error::{HbrError, Result};
 use crate::fe::surface::Weights;
 use crate::reduced::basis::{ReducedBasis, ReducedDamping};
 use crate::reduced::kernels::{axpy, dot, dot2, dots2x4, sub_weighted4, wdot, weighted_gram4};
-use crate::reduced::lanes::Simd;
+use crate::reduced::simd::Simd;
 use crate::reduced::track::Track;
 
 enum Effective {
